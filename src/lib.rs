@@ -1,0 +1,58 @@
+//! # sleepy-sph
+//!
+//! Weakly compressible SPH fluids (WCSPH: Tait equation, cubic spline kernel, uniform-grid
+//! neighbour search, CFL time step) for applications built on the Rapier physics engine, made
+//! cheap by the sleeping strategy of Nie, Chen & Xiang (2014).
+//!
+//! ```
+//! use sleepy_sph::prelude::*;
+//!
+//! let mut world = FluidWorld::builder().spacing(0.05).build().unwrap();
+//! world
+//!     .add_box_tank(Vector::ZERO, Vector::new(1.0, 1.0, 0.5), BoundaryOptions::default())
+//!     .unwrap();
+//! world
+//!     .add_block(Vector::ZERO, Vector::new(0.4, 0.6, 0.5))
+//!     .unwrap();
+//! let report = world.step_frame(1.0 / 60.0).unwrap();
+//! assert!(report.substeps > 0);
+//! for p in world.particles().take(3) {
+//!     println!("{} at {:?}, density {}", p.id, p.position, p.density);
+//! }
+//! ```
+
+#![warn(missing_docs)]
+
+pub mod bench;
+pub mod boundary;
+pub mod error;
+pub(crate) mod fluid;
+pub mod grid;
+pub mod kernel;
+pub mod params;
+pub mod scenes;
+pub(crate) mod solver;
+pub mod stats;
+pub mod world;
+
+/// Rapier's math types, which this crate's public API uses.
+pub mod math {
+    pub use rapier3d::math::{Pose, Rotation, Vector};
+}
+
+pub use error::{SphError, SphResult};
+pub use params::{
+    FluidParams, NegativePressure, RepulsionReference, SolverParams, SpeedOfSound, Viscosity,
+};
+pub use stats::{DtLimit, FrameReport, StageTimes, StepStats};
+pub use world::{BoundaryHandle, BoundaryOptions, FluidWorld, FluidWorldBuilder, ParticleData};
+
+/// The common imports.
+pub mod prelude {
+    pub use crate::boundary::BoundarySamples;
+    pub use crate::math::{Pose, Rotation, Vector};
+    pub use crate::{
+        BoundaryOptions, FluidParams, FluidWorld, FrameReport, NegativePressure, SolverParams,
+        SpeedOfSound, SphError, Viscosity,
+    };
+}

@@ -1,0 +1,170 @@
+//! The `sleepy-sph` command-line tool.
+
+use clap::{Parser, Subcommand};
+use sleepy_sph::bench::{self, BenchOptions};
+use sleepy_sph::scenes::DamBreak;
+use sleepy_sph::world::FluidWorldBuilder;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(name = "sleepy-sph", version, about = "Sleepy WCSPH fluids for Rapier")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// Worker threads (default: all cores).
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene (default: the built-in dam break, about 30k particles, 2 s).
+    Run {
+        /// Simulated seconds.
+        #[arg(long, default_value_t = 2.0)]
+        until: f32,
+        /// Approximate fluid particles of the built-in dam break.
+        #[arg(long, default_value_t = 30_000)]
+        particles: usize,
+    },
+    /// Benchmark the solver and print the figures.
+    Bench {
+        /// Scene to benchmark.
+        #[arg(long, default_value = "dam-break", value_parser = ["dam-break"])]
+        scene: String,
+        /// Approximate fluid particles.
+        #[arg(long, default_value_t = 50_000)]
+        particles: usize,
+        /// Timed steps.
+        #[arg(long, default_value_t = 100)]
+        steps: u32,
+        /// Simulated seconds before timing starts.
+        #[arg(long, default_value_t = 0.2)]
+        warmup: f32,
+        /// Print one JSON object as the last line.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    if let Some(t) = cli.threads {
+        if t == 0 {
+            eprintln!("error: --threads must be at least 1");
+            return ExitCode::from(2);
+        }
+        if let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()
+        {
+            eprintln!("error: --threads: {e}");
+            return ExitCode::from(2);
+        }
+    }
+    let command = cli.command.unwrap_or(Command::Run {
+        until: 2.0,
+        particles: 30_000,
+    });
+    let result = match command {
+        Command::Run { until, particles } => run(until, particles),
+        Command::Bench {
+            scene,
+            particles,
+            steps,
+            warmup,
+            json,
+        } => bench_cmd(scene, particles, steps, warmup, json),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(until: f32, particles: usize) -> Result<(), Box<dyn std::error::Error>> {
+    if !(until.is_finite() && until > 0.0) {
+        return Err(format!("--until must be positive, got {until}").into());
+    }
+    let scene = DamBreak { particles };
+    let mut world = scene.build(FluidWorldBuilder::new())?;
+    println!(
+        "dam break: {} fluid particles, {} boundary particles, spacing {:.4} m",
+        world.num_particles(),
+        world.num_boundary_particles(),
+        scene.spacing()
+    );
+    let frame = 1.0 / 60.0f32;
+    let start = Instant::now();
+    let mut steps = 0u64;
+    let mut err_sum = 0.0f64;
+    let mut err_max = 0.0f32;
+    let mut frames = 0u32;
+    let mut last_print = Instant::now();
+    while world.time() < until as f64 - 1e-6 {
+        let dt = frame.min((until as f64 - world.time()) as f32);
+        let r = world.step_frame(dt)?;
+        steps += r.substeps as u64;
+        let (em, ex) = world.density_error();
+        err_sum += em as f64;
+        err_max = err_max.max(ex);
+        frames += 1;
+        if last_print.elapsed().as_secs_f32() > 1.0 {
+            last_print = Instant::now();
+            println!(
+                "t = {:.3} s  steps {}  {:.1} steps/s  density error {:.2} %",
+                world.time(),
+                steps,
+                steps as f64 / start.elapsed().as_secs_f64(),
+                em * 100.0
+            );
+        }
+    }
+    let wall = start.elapsed().as_secs_f64();
+    println!("done.");
+    println!("  particles       {}", world.num_particles());
+    println!("  steps           {steps}");
+    println!("  simulated time  {:.3} s", world.time());
+    println!("  wall time       {wall:.2} s");
+    println!(
+        "  density error   mean {:.3} %, max {:.3} % (mean of per-frame means; max over frames)",
+        err_sum / frames.max(1) as f64 * 100.0,
+        err_max * 100.0
+    );
+    Ok(())
+}
+
+fn bench_cmd(
+    scene: String,
+    particles: usize,
+    steps: u32,
+    warmup: f32,
+    json: bool,
+) -> Result<(), Box<dyn std::error::Error>> {
+    if particles == 0 {
+        return Err("--particles must be at least 1".into());
+    }
+    if steps == 0 {
+        return Err("--steps must be at least 1".into());
+    }
+    let r = bench::run(&BenchOptions {
+        scene,
+        particles,
+        steps,
+        warmup_s: warmup,
+    })?;
+    let s = serde_json::to_string(&r)?;
+    if json {
+        println!("{s}");
+    } else {
+        let v: serde_json::Value = serde_json::from_str(&s)?;
+        for (k, val) in v.as_object().unwrap() {
+            println!("{k:28} {val}");
+        }
+    }
+    Ok(())
+}

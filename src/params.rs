@@ -1,0 +1,246 @@
+//! Fluid and solver parameters, validated when a world is built.
+
+use crate::error::{SphError, SphResult};
+use serde::{Deserialize, Serialize};
+
+/// How the stiffness of the Tait equation is chosen.
+///
+/// The stiffness is `B = rho0 c_s^2 / gamma` (DESIGN §3), so it is set through a speed of sound
+/// `c_s`. About ten times the highest speed in the flow keeps the density error near 1 %.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum SpeedOfSound {
+    /// `c_s = factor * sqrt(2 |g| H)`, where `H` is the height from the lowest point of the
+    /// fluid and boundaries to the highest fluid particle, measured along gravity when the first
+    /// step runs (the free-fall speed over the scene's height). Frozen after that;
+    /// [`crate::FluidWorld::speed_of_sound`] reports the value.
+    Auto {
+        /// Multiple of the free-fall speed; 10 by default.
+        factor: f32,
+    },
+    /// A fixed speed of sound in m/s.
+    Fixed(f32),
+}
+
+impl Default for SpeedOfSound {
+    fn default() -> Self {
+        SpeedOfSound::Auto { factor: 10.0 }
+    }
+}
+
+/// Viscosity between fluid particles.
+///
+/// Both forms use the standard SPH Laplacian of Monaghan (2005) / Morris et al. (1997) in the
+/// `2 (d + 2)` form, which is stable where the kernel's own Laplacian changes sign:
+///
+/// ```text
+/// a_i += 2 (d + 2) nu  sum_j (m_j / rho_j) (v_ij . x_ij) / (|x_ij|^2 + 0.01 h^2)  grad W_ij
+/// ```
+///
+/// with `d = 3`. The pair term is antisymmetric, so viscosity conserves linear momentum.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Viscosity {
+    /// Monaghan's artificial viscosity written as a kinematic viscosity
+    /// `nu = alpha h c_s / (2 (d + 2))`; it scales with the resolution.
+    Artificial {
+        /// Dimensionless coefficient (0.02 by default).
+        alpha: f32,
+    },
+    /// A kinematic viscosity in m²/s, independent of resolution.
+    Kinematic {
+        /// Kinematic viscosity `nu` in m²/s.
+        nu: f32,
+    },
+}
+
+impl Default for Viscosity {
+    fn default() -> Self {
+        Viscosity::Artificial { alpha: 0.02 }
+    }
+}
+
+/// Which distance the repulsive force of eq 7 normalises the kernel by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RepulsionReference {
+    /// The paper's choice: the mean distance from a particle to its fluid neighbours (about
+    /// 1.4 spacings inside the fluid), averaged over the pair.
+    MeanNeighborDistance,
+    /// Monaghan's (2000) choice: the rest spacing.
+    RestSpacing,
+}
+
+/// What to do where the Tait pressure is negative (tensile instability, paper §4.2).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum NegativePressure {
+    /// Keep negative pressures: the pressure force becomes attractive.
+    None,
+    /// Clamp pressure at zero (the default).
+    #[default]
+    Clamp,
+    /// The paper's eq 7, made repulsive and pair-symmetric: for a pair where either pressure
+    /// is negative the pressure term is replaced by
+    /// `a_i = - sum_j k m_j (|p_i| + |p_j|) / (2 rho_i rho_j) (W(r_ij) / W(dr))^4 grad W_ij`,
+    /// which pushes along `x_i - x_j` and is antisymmetric in the pair.
+    Repulsive {
+        /// Dimensionless coefficient `k`.
+        k: f32,
+        /// Reference distance `dr`.
+        reference: RepulsionReference,
+    },
+}
+
+
+/// Physical parameters of the fluid.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FluidParams {
+    /// Rest distance between particles in metres. The smoothing length is `h = spacing`, the
+    /// kernel support `2 * spacing`, the particle mass `rest_density * spacing^3`.
+    pub spacing: f32,
+    /// Rest density `rho0` in kg/m³.
+    pub rest_density: f32,
+    /// Exponent of the Tait equation: 7 for WCSPH, 1 for the paper's plain SPH variant.
+    pub gamma: f32,
+    /// How the stiffness is chosen.
+    pub speed_of_sound: SpeedOfSound,
+    /// Viscosity between fluid particles.
+    pub viscosity: Viscosity,
+    /// Handling of negative pressure.
+    pub negative_pressure: NegativePressure,
+}
+
+impl Default for FluidParams {
+    fn default() -> Self {
+        Self {
+            spacing: 0.02,
+            rest_density: 1000.0,
+            gamma: 7.0,
+            speed_of_sound: SpeedOfSound::default(),
+            viscosity: Viscosity::default(),
+            negative_pressure: NegativePressure::default(),
+        }
+    }
+}
+
+/// Numerical parameters of the solver.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SolverParams {
+    /// Factor of the CFL condition `dt <= cfl_factor * h / (c_s + |v|max)` (0.4).
+    pub cfl_factor: f32,
+    /// Factor of the force condition `dt <= force_factor * sqrt(h / |a|max)` (0.25).
+    pub force_factor: f32,
+    /// Factor of the viscous condition `dt <= viscous_factor * h^2 / nu` (0.125).
+    pub viscous_factor: f32,
+    /// Upper bound on the time step in seconds (also the step when nothing else limits it).
+    pub max_dt: f32,
+    /// Most substeps one call to [`crate::FluidWorld::step_frame`] may take. When reached,
+    /// the frame ends early: the returned report says so and gives the time actually covered.
+    pub max_substeps_per_frame: u32,
+    /// Verlet skin of the neighbour lists as a fraction of the support radius. Lists are built
+    /// with radius `support * (1 + skin)` and reused until some particle may have moved half the
+    /// skin. 0 rebuilds every step.
+    pub neighbor_skin: f32,
+}
+
+impl Default for SolverParams {
+    fn default() -> Self {
+        Self {
+            cfl_factor: 0.4,
+            force_factor: 0.25,
+            viscous_factor: 0.125,
+            max_dt: 0.005,
+            max_substeps_per_frame: 2000,
+            neighbor_skin: 0.1,
+        }
+    }
+}
+
+fn positive(field: &str, v: f32) -> SphResult<()> {
+    if !v.is_finite() {
+        return Err(SphError::invalid(field, format!("must be finite, got {v}")));
+    }
+    if v <= 0.0 {
+        return Err(SphError::invalid(
+            field,
+            format!("must be positive, got {v}"),
+        ));
+    }
+    Ok(())
+}
+
+fn non_negative(field: &str, v: f32) -> SphResult<()> {
+    if !v.is_finite() || v < 0.0 {
+        return Err(SphError::invalid(
+            field,
+            format!("must be finite and non-negative, got {v}"),
+        ));
+    }
+    Ok(())
+}
+
+impl FluidParams {
+    /// Checks every field; the error names the first bad one (`fluid.spacing`, ...).
+    pub fn validate(&self) -> SphResult<()> {
+        positive("fluid.spacing", self.spacing)?;
+        positive("fluid.rest_density", self.rest_density)?;
+        positive("fluid.gamma", self.gamma)?;
+        match self.speed_of_sound {
+            SpeedOfSound::Auto { factor } => positive("fluid.speed_of_sound.auto.factor", factor)?,
+            SpeedOfSound::Fixed(c) => positive("fluid.speed_of_sound.fixed", c)?,
+        }
+        match self.viscosity {
+            Viscosity::Artificial { alpha } => {
+                non_negative("fluid.viscosity.artificial.alpha", alpha)?
+            }
+            Viscosity::Kinematic { nu } => non_negative("fluid.viscosity.kinematic.nu", nu)?,
+        }
+        if let NegativePressure::Repulsive { k, .. } = self.negative_pressure {
+            non_negative("fluid.negative_pressure.repulsive.k", k)?;
+        }
+        Ok(())
+    }
+
+    /// Particle mass `rest_density * spacing^3`.
+    pub fn particle_mass(&self) -> f32 {
+        self.rest_density * self.spacing.powi(3)
+    }
+
+    /// Kinematic viscosity for a given speed of sound.
+    pub fn kinematic_viscosity(&self, speed_of_sound: f32) -> f32 {
+        match self.viscosity {
+            Viscosity::Artificial { alpha } => alpha * self.spacing * speed_of_sound / 10.0,
+            Viscosity::Kinematic { nu } => nu,
+        }
+    }
+}
+
+impl SolverParams {
+    /// Checks every field; the error names the first bad one (`solver.cfl_factor`, ...).
+    pub fn validate(&self) -> SphResult<()> {
+        positive("solver.cfl_factor", self.cfl_factor)?;
+        positive("solver.force_factor", self.force_factor)?;
+        positive("solver.viscous_factor", self.viscous_factor)?;
+        positive("solver.max_dt", self.max_dt)?;
+        if self.max_substeps_per_frame == 0 {
+            return Err(SphError::invalid(
+                "solver.max_substeps_per_frame",
+                "must be at least 1",
+            ));
+        }
+        non_negative("solver.neighbor_skin", self.neighbor_skin)?;
+        if self.neighbor_skin > 1.0 {
+            return Err(SphError::invalid(
+                "solver.neighbor_skin",
+                format!(
+                    "must be at most 1 (a fraction of the support), got {}",
+                    self.neighbor_skin
+                ),
+            ));
+        }
+        Ok(())
+    }
+}

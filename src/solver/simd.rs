@@ -1,0 +1,564 @@
+//! Explicit SIMD versions of the neighbour loops, selected at run time.
+//!
+//! On x86-64 with AVX2 and FMA (checked with `is_x86_feature_detected!`), the density, force and
+//! neighbour-list loops process eight neighbours at a time: eight 32-byte particle rows are
+//! loaded with aligned 256-bit loads and transposed in registers (an 8×8 transpose), so that each
+//! field becomes one vector. Everywhere else the portable scalar loops of `wcsph.rs` run. The
+//! two paths compute the same equations but round differently (the SIMD path fuses multiply-adds
+//! and sums in eight lanes), so runs compare bit for bit only on the same path.
+
+use super::wcsph::Eqs;
+use crate::fluid::Row;
+use crate::math::Vector;
+
+/// Whether the AVX2 path runs on this machine (checked once).
+pub(crate) fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::sync::OnceLock;
+        static HAS: OnceLock<bool> = OnceLock::new();
+        *HAS.get_or_init(|| {
+            std::env::var_os("SLEEPY_SPH_NO_SIMD").is_none()
+                && is_x86_feature_detected!("avx2")
+                && is_x86_feature_detected!("fma")
+        })
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// A row far from everything, used to pad the last group of eight: its kernel weight and
+/// gradient are exactly zero and every product with it is finite.
+#[cfg(target_arch = "x86_64")]
+static FAR: Row = Row([1.0e18, 1.0e18, 1.0e18, 0.0, 0.0, 0.0, 0.0, 0.0]);
+
+#[cfg(target_arch = "x86_64")]
+pub(crate) use x86::*;
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::*;
+    use std::arch::x86_64::*;
+
+    /// Pointers to the rows of up to eight neighbours, padded with [`FAR`].
+    #[inline(always)]
+    unsafe fn row_ptrs(base: *const Row, idx: &[u32]) -> [*const Row; 8] {
+        if idx.len() == 8 {
+            return std::array::from_fn(|k| unsafe { base.add(*idx.get_unchecked(k) as usize) });
+        }
+        let mut p = [&FAR as *const Row; 8];
+        for (k, &j) in idx.iter().enumerate() {
+            p[k] = unsafe { base.add(j as usize) };
+        }
+        p
+    }
+
+    /// Transposes eight rows into eight field vectors.
+    #[inline(always)]
+    unsafe fn transpose8(p: &[*const Row; 8]) -> [__m256; 8] {
+        unsafe {
+            let r0 = _mm256_load_ps(p[0] as *const f32);
+            let r1 = _mm256_load_ps(p[1] as *const f32);
+            let r2 = _mm256_load_ps(p[2] as *const f32);
+            let r3 = _mm256_load_ps(p[3] as *const f32);
+            let r4 = _mm256_load_ps(p[4] as *const f32);
+            let r5 = _mm256_load_ps(p[5] as *const f32);
+            let r6 = _mm256_load_ps(p[6] as *const f32);
+            let r7 = _mm256_load_ps(p[7] as *const f32);
+            let t0 = _mm256_unpacklo_ps(r0, r1);
+            let t1 = _mm256_unpackhi_ps(r0, r1);
+            let t2 = _mm256_unpacklo_ps(r2, r3);
+            let t3 = _mm256_unpackhi_ps(r2, r3);
+            let t4 = _mm256_unpacklo_ps(r4, r5);
+            let t5 = _mm256_unpackhi_ps(r4, r5);
+            let t6 = _mm256_unpacklo_ps(r6, r7);
+            let t7 = _mm256_unpackhi_ps(r6, r7);
+            let u0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+            let u1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+            let u2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+            let u3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+            let u4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+            let u5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
+            let u6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+            let u7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
+            [
+                _mm256_permute2f128_ps::<0x20>(u0, u4),
+                _mm256_permute2f128_ps::<0x20>(u1, u5),
+                _mm256_permute2f128_ps::<0x20>(u2, u6),
+                _mm256_permute2f128_ps::<0x20>(u3, u7),
+                _mm256_permute2f128_ps::<0x31>(u0, u4),
+                _mm256_permute2f128_ps::<0x31>(u1, u5),
+                _mm256_permute2f128_ps::<0x31>(u2, u6),
+                _mm256_permute2f128_ps::<0x31>(u3, u7),
+            ]
+        }
+    }
+
+    /// Transposes the positions only.
+    #[inline(always)]
+    unsafe fn transpose_xyz(p: &[*const Row; 8]) -> [__m256; 3] {
+        unsafe {
+            let lo = |k: usize| _mm256_castps256_ps128(_mm256_load_ps(p[k] as *const f32));
+            // rows k and k+4 share a 256-bit register: low half row k, high half row k+4
+            let r0 = _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo(0)), lo(4));
+            let r1 = _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo(1)), lo(5));
+            let r2 = _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo(2)), lo(6));
+            let r3 = _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo(3)), lo(7));
+            let t0 = _mm256_unpacklo_ps(r0, r1); // x0 x1 y0 y1 | x4 x5 y4 y5
+            let t1 = _mm256_unpackhi_ps(r0, r1); // z0 z1 . .   | z4 z5 . .
+            let t2 = _mm256_unpacklo_ps(r2, r3);
+            let t3 = _mm256_unpackhi_ps(r2, r3);
+            [
+                _mm256_shuffle_ps::<0x44>(t0, t2),
+                _mm256_shuffle_ps::<0xEE>(t0, t2),
+                _mm256_shuffle_ps::<0x44>(t1, t3),
+            ]
+        }
+    }
+
+    /// `(r, 1 / r)` from `r^2` with the fast reciprocal square root and one Newton step
+    /// (about 22 bits). `r^2` is floored at `tiny2` so that `r = 0` gives finite values.
+    #[inline(always)]
+    unsafe fn r_and_inv(r2: __m256, tiny2: __m256) -> (__m256, __m256) {
+        unsafe {
+            let r2 = _mm256_max_ps(r2, tiny2);
+            let y = _mm256_rsqrt_ps(r2);
+            // y' = y (1.5 - 0.5 r2 y^2)
+            let hy = _mm256_mul_ps(_mm256_set1_ps(0.5), y);
+            let t = _mm256_fnmadd_ps(_mm256_mul_ps(r2, y), hy, _mm256_set1_ps(1.5));
+            let y = _mm256_mul_ps(y, t);
+            (_mm256_mul_ps(r2, y), y)
+        }
+    }
+
+    /// `1 / x` with the fast reciprocal and one Newton step.
+    #[inline(always)]
+    unsafe fn recip(x: __m256) -> __m256 {
+        unsafe {
+            let y = _mm256_rcp_ps(x);
+            // y' = y (2 - x y)
+            _mm256_mul_ps(y, _mm256_fnmadd_ps(x, y, _mm256_set1_ps(2.0)))
+        }
+    }
+
+    #[inline(always)]
+    unsafe fn hsum(v: __m256) -> f32 {
+        unsafe {
+            let lo = _mm256_castps256_ps128(v);
+            let hi = _mm256_extractf128_ps::<1>(v);
+            let s = _mm_add_ps(lo, hi);
+            let s = _mm_add_ps(s, _mm_movehl_ps(s, s));
+            let s = _mm_add_ss(s, _mm_shuffle_ps::<0x55>(s, s));
+            _mm_cvtss_f32(s)
+        }
+    }
+
+    /// Kernel constants as vectors.
+    struct K {
+        inv_h: __m256,
+        sigma: __m256,
+        sigma_inv_h: __m256,
+        two: __m256,
+        one: __m256,
+        quarter: __m256,
+        three: __m256,
+        three_q: __m256,
+        zero: __m256,
+        tiny2: __m256,
+    }
+
+    impl K {
+        #[inline(always)]
+        unsafe fn new(eqs: &Eqs) -> Self {
+            let h = eqs.kernel.h();
+            unsafe {
+                Self {
+                    inv_h: _mm256_set1_ps(eqs.kernel.inv_h()),
+                    sigma: _mm256_set1_ps(eqs.kernel.sigma()),
+                    sigma_inv_h: _mm256_set1_ps(eqs.kernel.sigma() * eqs.kernel.inv_h()),
+                    two: _mm256_set1_ps(2.0),
+                    one: _mm256_set1_ps(1.0),
+                    quarter: _mm256_set1_ps(0.25),
+                    three: _mm256_set1_ps(3.0),
+                    three_q: _mm256_set1_ps(0.75),
+                    zero: _mm256_setzero_ps(),
+                    tiny2: _mm256_set1_ps(1e-12 * h * h),
+                }
+            }
+        }
+
+        /// `(W(r), dW/dr)` for distances `r`.
+        #[inline(always)]
+        unsafe fn w_dw(&self, r: __m256) -> (__m256, __m256) {
+            unsafe {
+                let q = _mm256_mul_ps(r, self.inv_h);
+                let a = _mm256_max_ps(_mm256_sub_ps(self.two, q), self.zero);
+                let b = _mm256_max_ps(_mm256_sub_ps(self.one, q), self.zero);
+                let a2 = _mm256_mul_ps(a, a);
+                let b2 = _mm256_mul_ps(b, b);
+                let w = _mm256_mul_ps(
+                    self.sigma,
+                    _mm256_fmsub_ps(_mm256_mul_ps(self.quarter, a2), a, _mm256_mul_ps(b2, b)),
+                );
+                let dw = _mm256_mul_ps(
+                    self.sigma_inv_h,
+                    _mm256_fmsub_ps(self.three, b2, _mm256_mul_ps(self.three_q, a2)),
+                );
+                (w, dw)
+            }
+        }
+
+        #[inline(always)]
+        unsafe fn w(&self, r: __m256) -> __m256 {
+            unsafe {
+                let q = _mm256_mul_ps(r, self.inv_h);
+                let a = _mm256_max_ps(_mm256_sub_ps(self.two, q), self.zero);
+                let b = _mm256_max_ps(_mm256_sub_ps(self.one, q), self.zero);
+                let a2 = _mm256_mul_ps(a, a);
+                let b2 = _mm256_mul_ps(b, b);
+                _mm256_mul_ps(
+                    self.sigma,
+                    _mm256_fmsub_ps(_mm256_mul_ps(self.quarter, a2), a, _mm256_mul_ps(b2, b)),
+                )
+            }
+        }
+    }
+
+    /// Density sums of particle at `p`: `(sum_j W_ij over fluid, sum_b psi_b W_ib, sum_j r_ij,
+    /// count of fluid neighbours within the support)`.
+    ///
+    /// # Safety
+    /// AVX2 and FMA must be available; every index must be in bounds of its rows.
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) unsafe fn density_sums(
+        eqs: &Eqs,
+        rows: &[Row],
+        brows: &[Row],
+        fl: &[u32],
+        bl: &[u32],
+        p: Vector,
+        want_dist: bool,
+    ) -> (f32, f32, f32, u32) {
+        unsafe {
+            let k = K::new(eqs);
+            let px = _mm256_set1_ps(p.x);
+            let py = _mm256_set1_ps(p.y);
+            let pz = _mm256_set1_ps(p.z);
+            let s2 = _mm256_set1_ps(eqs.support2);
+            let mut wf = _mm256_setzero_ps();
+            let mut sr = _mm256_setzero_ps();
+            let mut cnt = 0u32;
+            for group in fl.chunks(8) {
+                let ptr = row_ptrs(rows.as_ptr(), group);
+                let [x, y, z] = transpose_xyz(&ptr);
+                let dx = _mm256_sub_ps(px, x);
+                let dy = _mm256_sub_ps(py, y);
+                let dz = _mm256_sub_ps(pz, z);
+                let r2 = _mm256_fmadd_ps(dx, dx, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dz, dz)));
+                let (r, _) = r_and_inv(r2, k.tiny2);
+                wf = _mm256_add_ps(wf, k.w(r));
+                if want_dist {
+                    let inside = _mm256_cmp_ps::<_CMP_LT_OQ>(r2, s2);
+                    sr = _mm256_add_ps(sr, _mm256_and_ps(inside, r));
+                    cnt += _mm256_movemask_ps(inside).count_ones();
+                }
+            }
+            let mut wb = _mm256_setzero_ps();
+            for group in bl.chunks(8) {
+                let ptr = row_ptrs(brows.as_ptr(), group);
+                let [x, y, z, psi, ..] = transpose8(&ptr);
+                let dx = _mm256_sub_ps(px, x);
+                let dy = _mm256_sub_ps(py, y);
+                let dz = _mm256_sub_ps(pz, z);
+                let r2 = _mm256_fmadd_ps(dx, dx, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dz, dz)));
+                let (r, _) = r_and_inv(r2, k.tiny2);
+                wb = _mm256_fmadd_ps(psi, k.w(r), wb);
+            }
+            (hsum(wf), hsum(wb), hsum(sr), cnt)
+        }
+    }
+
+    /// Acceleration of particle `i` from its fluid and boundary neighbours, gravity excluded
+    /// (see `wcsph::force_on` for the equations).
+    ///
+    /// # Safety
+    /// AVX2 and FMA must be available; every index must be in bounds of its rows.
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) unsafe fn force_sums(
+        eqs: &Eqs,
+        rows: &[Row],
+        brows: &[Row],
+        mean_dist: &[f32],
+        fl: &[u32],
+        bl: &[u32],
+        i: usize,
+        p_i: f32,
+        rho_i: f32,
+    ) -> Vector {
+        unsafe {
+            let k = K::new(eqs);
+            let s_p = _mm256_set1_ps(-0.5 * eqs.mass / rho_i);
+            let s_v = _mm256_set1_ps(eqs.visc * eqs.mass);
+            let s_bv = _mm256_set1_ps(10.0 * eqs.inv_rho0);
+            let ri = &rows[i];
+            let px = _mm256_set1_ps(ri.0[0]);
+            let py = _mm256_set1_ps(ri.0[1]);
+            let pz = _mm256_set1_ps(ri.0[2]);
+            let vx_i = _mm256_set1_ps(ri.0[4]);
+            let vy_i = _mm256_set1_ps(ri.0[5]);
+            let vz_i = _mm256_set1_ps(ri.0[6]);
+            let pi = _mm256_set1_ps(p_i);
+            let eps = _mm256_set1_ps(eqs.eps_h2);
+            let rep = eqs.repulsive();
+            let abs_mask = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff));
+            let rep_k = _mm256_set1_ps(eqs.rep_k);
+            let md_i = if rep && eqs.rep_mean {
+                mean_dist[i]
+            } else {
+                0.0
+            };
+            let pi_neg = p_i < 0.0;
+            let (mut ax, mut ay, mut az) = (k.zero, k.zero, k.zero);
+            for group in fl.chunks(8) {
+                let ptr = row_ptrs(rows.as_ptr(), group);
+                let [x, y, z, p_rho, vx, vy, vz, inv_rho] = transpose8(&ptr);
+                let dx = _mm256_sub_ps(px, x);
+                let dy = _mm256_sub_ps(py, y);
+                let dz = _mm256_sub_ps(pz, z);
+                let r2 = _mm256_fmadd_ps(dx, dx, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dz, dz)));
+                let (r, inv_r) = r_and_inv(r2, k.tiny2);
+                let (w, dw) = k.w_dw(r);
+                let g = _mm256_mul_ps(dw, inv_r);
+                let mut cp = _mm256_fmadd_ps(pi, inv_rho, p_rho);
+                if rep {
+                    let neg = _mm256_cmp_ps::<_CMP_LT_OQ>(p_rho, k.zero);
+                    let m = _mm256_movemask_ps(neg);
+                    if m != 0 || pi_neg {
+                        let inv_w = if eqs.rep_mean {
+                            let mut md = [0.0f32; 8];
+                            for (l, &j) in group.iter().enumerate() {
+                                let dr = 0.5 * (md_i + mean_dist[j as usize]);
+                                let wr = eqs.kernel.w(dr);
+                                md[l] = if wr > 1e-30 { 1.0 / wr } else { 0.0 };
+                            }
+                            _mm256_loadu_ps(md.as_ptr())
+                        } else {
+                            _mm256_set1_ps(eqs.inv_w_rest)
+                        };
+                        let f = _mm256_mul_ps(w, inv_w);
+                        let f2 = _mm256_mul_ps(f, f);
+                        let f4 = _mm256_mul_ps(f2, f2);
+                        let abs_sum = _mm256_fmadd_ps(
+                            _mm256_and_ps(pi, abs_mask),
+                            inv_rho,
+                            _mm256_and_ps(p_rho, abs_mask),
+                        );
+                        let c_rep = _mm256_mul_ps(_mm256_mul_ps(rep_k, abs_sum), f4);
+                        let sel = if pi_neg {
+                            _mm256_castsi256_ps(_mm256_set1_epi32(-1))
+                        } else {
+                            neg
+                        };
+                        cp = _mm256_blendv_ps(cp, c_rep, sel);
+                    }
+                }
+                let vdx = _mm256_sub_ps(vx_i, vx);
+                let vdy = _mm256_sub_ps(vy_i, vy);
+                let vdz = _mm256_sub_ps(vz_i, vz);
+                let vd = _mm256_fmadd_ps(vdx, dx, _mm256_fmadd_ps(vdy, dy, _mm256_mul_ps(vdz, dz)));
+                let cv = _mm256_mul_ps(_mm256_mul_ps(inv_rho, vd), recip(_mm256_add_ps(r2, eps)));
+                let c = _mm256_mul_ps(_mm256_fmadd_ps(cp, s_p, _mm256_mul_ps(cv, s_v)), g);
+                ax = _mm256_fmadd_ps(dx, c, ax);
+                ay = _mm256_fmadd_ps(dy, c, ay);
+                az = _mm256_fmadd_ps(dz, c, az);
+            }
+            // boundary
+            let p_term = p_i / (rho_i * rho_i);
+            let mut cpb = _mm256_set1_ps(p_term);
+            if rep && pi_neg {
+                // eq 7 against the boundary: |p_i| / rho_i^2 * k * f^4, computed per lane below
+                cpb = _mm256_set1_ps(p_term.abs() * eqs.rep_k);
+            }
+            let inv_w_b = if eqs.rep_mean {
+                let w = eqs.kernel.w(md_i);
+                if w > 1e-30 { 1.0 / w } else { 0.0 }
+            } else {
+                eqs.inv_w_rest
+            };
+            let inv_w_b = _mm256_set1_ps(inv_w_b);
+            for group in bl.chunks(8) {
+                let ptr = row_ptrs(brows.as_ptr(), group);
+                let [x, y, z, psi, vx, vy, vz, nu_b] = transpose8(&ptr);
+                let dx = _mm256_sub_ps(px, x);
+                let dy = _mm256_sub_ps(py, y);
+                let dz = _mm256_sub_ps(pz, z);
+                let r2 = _mm256_fmadd_ps(dx, dx, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dz, dz)));
+                let (r, inv_r) = r_and_inv(r2, k.tiny2);
+                let (w, dw) = k.w_dw(r);
+                let g = _mm256_mul_ps(dw, inv_r);
+                let mut c = _mm256_mul_ps(psi, cpb);
+                if rep && pi_neg {
+                    let f = _mm256_mul_ps(w, inv_w_b);
+                    let f2 = _mm256_mul_ps(f, f);
+                    c = _mm256_mul_ps(c, _mm256_mul_ps(f2, f2));
+                }
+                let vdx = _mm256_sub_ps(vx_i, vx);
+                let vdy = _mm256_sub_ps(vy_i, vy);
+                let vdz = _mm256_sub_ps(vz_i, vz);
+                let vd = _mm256_fmadd_ps(vdx, dx, _mm256_fmadd_ps(vdy, dy, _mm256_mul_ps(vdz, dz)));
+                let cv = _mm256_mul_ps(
+                    _mm256_mul_ps(_mm256_mul_ps(nu_b, psi), vd),
+                    recip(_mm256_add_ps(r2, eps)),
+                );
+                // -c (pressure) + s_bv cv (friction)
+                let cb = _mm256_mul_ps(_mm256_fmsub_ps(cv, s_bv, c), g);
+                ax = _mm256_fmadd_ps(dx, cb, ax);
+                ay = _mm256_fmadd_ps(dy, cb, ay);
+                az = _mm256_fmadd_ps(dz, cb, az);
+            }
+            Vector::new(hsum(ax), hsum(ay), hsum(az))
+        }
+    }
+
+    /// Candidate neighbours of one cell, transposed, padded to a multiple of eight.
+    #[derive(Default)]
+    struct Candidates {
+        x: Vec<f32>,
+        y: Vec<f32>,
+        z: Vec<f32>,
+        idx: Vec<u32>,
+    }
+
+    impl Candidates {
+        fn fill(&mut self, rows: &[Row], grid: &crate::grid::UniformGrid, lo: Vector, hi: Vector) {
+            self.x.clear();
+            self.y.clear();
+            self.z.clear();
+            self.idx.clear();
+            grid.for_each_span_in_box(lo, hi, |a, b| {
+                for (j, r) in rows[a..b].iter().enumerate() {
+                    self.x.push(r.0[0]);
+                    self.y.push(r.0[1]);
+                    self.z.push(r.0[2]);
+                    self.idx.push((a + j) as u32);
+                }
+            });
+            while self.x.len() % 8 != 0 {
+                self.x.push(FAR.0[0]);
+                self.y.push(FAR.0[1]);
+                self.z.push(FAR.0[2]);
+                self.idx.push(u32::MAX);
+            }
+        }
+
+        /// Appends the candidates closer than `sqrt(r2)` to `p`, then removes index `skip`
+        /// (the particle itself) if it was among them.
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn collect(&self, p: Vector, r2: f32, skip: u32, out: &mut Vec<u32>) {
+            let first = out.len();
+            unsafe {
+                let px = _mm256_set1_ps(p.x);
+                let py = _mm256_set1_ps(p.y);
+                let pz = _mm256_set1_ps(p.z);
+                let lim = _mm256_set1_ps(r2);
+                let n = self.x.len();
+                let mut j = 0;
+                while j < n {
+                    let dx = _mm256_sub_ps(px, _mm256_loadu_ps(self.x.as_ptr().add(j)));
+                    let dy = _mm256_sub_ps(py, _mm256_loadu_ps(self.y.as_ptr().add(j)));
+                    let dz = _mm256_sub_ps(pz, _mm256_loadu_ps(self.z.as_ptr().add(j)));
+                    let d2 =
+                        _mm256_fmadd_ps(dx, dx, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dz, dz)));
+                    let m = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(d2, lim)) as usize;
+                    // branch-free compaction: move the selected lanes' indices to the front
+                    let ids = _mm256_loadu_si256(self.idx.as_ptr().add(j) as *const __m256i);
+                    let perm = _mm256_loadu_si256(COMPACT[m].as_ptr() as *const __m256i);
+                    let packed = _mm256_permutevar8x32_epi32(ids, perm);
+                    out.reserve(8);
+                    let len = out.len();
+                    _mm256_storeu_si256(out.as_mut_ptr().add(len) as *mut __m256i, packed);
+                    out.set_len(len + m.count_ones() as usize);
+                    j += 8;
+                }
+            }
+            if skip != u32::MAX
+                && let Some(k) = out[first..].iter().position(|&k| k == skip)
+            {
+                out.remove(first + k);
+            }
+        }
+    }
+
+    /// `COMPACT[m]` lists the set lanes of the 8-bit mask `m` first, in increasing order.
+    static COMPACT: [[u32; 8]; 256] = {
+        let mut t = [[0u32; 8]; 256];
+        let mut m = 0;
+        while m < 256 {
+            let mut n = 0;
+            let mut l = 0;
+            while l < 8 {
+                if m >> l & 1 == 1 {
+                    t[m][n] = l as u32;
+                    n += 1;
+                }
+                l += 1;
+            }
+            m += 1;
+        }
+        t
+    };
+
+    thread_local! {
+        static CANDIDATES: std::cell::RefCell<(Candidates, Candidates)> =
+            std::cell::RefCell::new(Default::default());
+    }
+
+    /// Builds the neighbour lists of particles `begin..end` (see `NeighborLists::build`). The
+    /// particles of one cell share their candidates: the points of the cell's box grown by the
+    /// radius, gathered once and transposed.
+    ///
+    /// # Safety
+    /// AVX2 and FMA must be available.
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) unsafe fn build_lists(
+        rows: &[Row],
+        grid: &crate::grid::UniformGrid,
+        brows: &[Row],
+        bgrid: &crate::grid::UniformGrid,
+        radius: f32,
+        begin: usize,
+        end: usize,
+        lists: &mut super::super::neighbors::ChunkLists,
+    ) {
+        let r2 = radius * radius;
+        CANDIDATES.with_borrow_mut(|(fc, bc)| {
+            let out = &mut lists.idx;
+            let mut i = begin;
+            while i < end {
+                let p = rows[i].pos();
+                let cell = grid.cell_index(p);
+                let (lo, hi) = grid.cell_box(p);
+                let (lo, hi) = (lo - Vector::splat(radius), hi + Vector::splat(radius));
+                fc.fill(rows, grid, lo, hi);
+                bc.fill(brows, bgrid, lo, hi);
+                while i < end {
+                    let p = rows[i].pos();
+                    if grid.cell_index(p) != cell {
+                        break;
+                    }
+                    unsafe {
+                        fc.collect(p, r2, i as u32, out);
+                        lists.off.push(out.len() as u32);
+                        bc.collect(p, r2, u32::MAX, out);
+                        lists.off.push(out.len() as u32);
+                    }
+                    i += 1;
+                }
+            }
+        });
+    }
+}

@@ -1,0 +1,49 @@
+//! The adaptive time step (DESIGN §3).
+
+use crate::params::SolverParams;
+
+/// Which condition set the time step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DtLimit {
+    /// `cfl_factor * h / (c_s + |v|max)`.
+    Cfl,
+    /// `force_factor * sqrt(h / |a|max)`.
+    Force,
+    /// `viscous_factor * h^2 / nu`.
+    Viscous,
+    /// [`SolverParams::max_dt`].
+    MaxDt,
+    /// The end of the frame.
+    FrameEnd,
+}
+
+/// The largest `dt` meeting the CFL, force and viscous conditions with smoothing length `h`,
+/// capped by `max_dt` and `remaining`.
+pub fn time_step(
+    p: &SolverParams,
+    h: f32,
+    c_s: f32,
+    v_max: f32,
+    a_max: f32,
+    nu: f32,
+    remaining: f32,
+) -> (f32, DtLimit) {
+    let mut dt = p.max_dt;
+    let mut limit = DtLimit::MaxDt;
+    let mut take = |cand: f32, l: DtLimit| {
+        if cand < dt {
+            dt = cand;
+            limit = l;
+        }
+    };
+    take(p.cfl_factor * h / (c_s + v_max), DtLimit::Cfl);
+    if a_max > 0.0 {
+        take(p.force_factor * (h / a_max).sqrt(), DtLimit::Force);
+    }
+    if nu > 0.0 {
+        take(p.viscous_factor * h * h / nu, DtLimit::Viscous);
+    }
+    take(remaining, DtLimit::FrameEnd);
+    (dt, limit)
+}

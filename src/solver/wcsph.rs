@@ -1,0 +1,375 @@
+//! The per-particle passes of a WCSPH step: density and pressure (eqs 2, 3), forces (eqs 4, 5,
+//! 7 and the Akinci boundary terms), and symplectic Euler integration.
+//!
+//! Every pass is a gather over the particle's own neighbour list, parallel over fixed chunks of
+//! particles: no particle writes another's data, and each result depends only on the particle's
+//! neighbour list order, never on the number of threads.
+
+use super::neighbors::{CHUNK, NeighborLists};
+use crate::fluid::Row;
+use crate::kernel::CubicSpline;
+use crate::math::Vector;
+use crate::params::{FluidParams, NegativePressure, RepulsionReference};
+use rayon::prelude::*;
+
+/// The constants of the equations for one step.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Eqs {
+    pub kernel: CubicSpline,
+    pub mass: f32,
+    pub inv_rho0: f32,
+    /// Tait stiffness `B = rho0 c^2 / gamma`.
+    pub eos_b: f32,
+    pub gamma: f32,
+    pub clamp: bool,
+    /// `k` of the repulsive force, 0 when off.
+    pub rep_k: f32,
+    /// Reference distance mode of the repulsive force.
+    pub rep_mean: bool,
+    /// `1 / W(spacing)` for the rest-spacing reference.
+    pub inv_w_rest: f32,
+    /// `2 (d + 2) nu` for fluid-fluid viscosity.
+    pub visc: f32,
+    /// `0.01 h^2`, keeps the viscosity term finite at r = 0.
+    pub eps_h2: f32,
+    /// `support^2`.
+    pub support2: f32,
+    pub gravity: Vector,
+}
+
+impl Eqs {
+    pub fn new(fp: &FluidParams, c_s: f32, gravity: Vector) -> Self {
+        let kernel = CubicSpline::new(fp.spacing);
+        let (rep_k, rep_mean, clamp) = match fp.negative_pressure {
+            NegativePressure::None => (0.0, false, false),
+            NegativePressure::Clamp => (0.0, false, true),
+            NegativePressure::Repulsive { k, reference } => (
+                k,
+                reference == RepulsionReference::MeanNeighborDistance,
+                false,
+            ),
+        };
+        let nu = fp.kinematic_viscosity(c_s);
+        Self {
+            kernel,
+            mass: fp.particle_mass(),
+            inv_rho0: 1.0 / fp.rest_density,
+            eos_b: fp.rest_density * c_s * c_s / fp.gamma,
+            gamma: fp.gamma,
+            clamp,
+            rep_k,
+            rep_mean,
+            inv_w_rest: 1.0 / kernel.w(fp.spacing),
+            visc: 10.0 * nu,
+            eps_h2: 0.01 * fp.spacing * fp.spacing,
+            support2: kernel.support() * kernel.support(),
+            gravity,
+        }
+    }
+
+    /// Whether the repulsive force is on.
+    pub fn repulsive(&self) -> bool {
+        self.rep_k > 0.0
+    }
+
+    /// Tait pressure (eq 3), clamped at zero when so configured.
+    #[inline(always)]
+    pub fn pressure(&self, rho: f32) -> f32 {
+        let x = rho * self.inv_rho0;
+        let xg = if self.gamma == 7.0 {
+            let x2 = x * x;
+            let x4 = x2 * x2;
+            x4 * x2 * x
+        } else if self.gamma == 1.0 {
+            x
+        } else {
+            x.powf(self.gamma)
+        };
+        let p = self.eos_b * (xg - 1.0);
+        if self.clamp { p.max(0.0) } else { p }
+    }
+
+    /// `1 / W(dr)` for a reference distance, guarded where `W(dr) = 0`.
+    #[inline(always)]
+    fn inv_w_ref(&self, dr: f32) -> f32 {
+        let w = self.kernel.w(dr);
+        if w > 1e-30 { 1.0 / w } else { 0.0 }
+    }
+}
+
+/// Density (eq 2 with Akinci boundary terms), pressure (eq 3) and, when the repulsive force
+/// uses it, the mean distance to fluid neighbours, for every particle.
+pub(crate) fn density_pass(
+    eqs: &Eqs,
+    rows: &[Row],
+    brows: &[Row],
+    lists: &NeighborLists,
+    density: &mut [f32],
+    pressure: &mut [f32],
+    mean_dist: &mut [f32],
+) {
+    let w0 = eqs.kernel.w(0.0);
+    let simd = super::simd::avx2();
+    let want_dist = eqs.repulsive() && eqs.rep_mean;
+    let one = |i: usize| -> (f32, f32) {
+        let (fl, bl) = lists.of(i);
+        let p = rows[i].pos();
+        #[cfg(target_arch = "x86_64")]
+        if simd {
+            // SAFETY: AVX2 and FMA were detected; list indices are in bounds.
+            let (wf, wb, sum_r, count) =
+                unsafe { super::simd::density_sums(eqs, rows, brows, fl, bl, p, want_dist) };
+            let md = if count > 0 {
+                sum_r / count as f32
+            } else {
+                eqs.kernel.h()
+            };
+            return (eqs.mass * w0 + eqs.mass * wf + wb, md);
+        }
+        let _ = (simd, want_dist);
+        let mut rho = eqs.mass * w0;
+        let mut sum_r = 0.0f32;
+        let mut count = 0u32;
+        let mut wf = 0.0f32;
+        for &j in fl {
+            let r2 = (p - rows[j as usize].pos()).length_squared();
+            if r2 < eqs.support2 {
+                let r = r2.sqrt();
+                wf += eqs.kernel.w(r);
+                sum_r += r;
+                count += 1;
+            }
+        }
+        rho += eqs.mass * wf;
+        for &b in bl {
+            let row = &brows[b as usize];
+            let r2 = (p - row.pos()).length_squared();
+            if r2 < eqs.support2 {
+                rho += row.0[3] * eqs.kernel.w(r2.sqrt());
+            }
+        }
+        let md = if count > 0 {
+            sum_r / count as f32
+        } else {
+            eqs.kernel.h()
+        };
+        (rho, md)
+    };
+    if eqs.repulsive() && eqs.rep_mean {
+        density
+            .par_chunks_mut(CHUNK)
+            .zip(pressure.par_chunks_mut(CHUNK))
+            .zip(mean_dist.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, ((d, p), m))| {
+                for k in 0..d.len() {
+                    let (rho, md) = one(c * CHUNK + k);
+                    d[k] = rho;
+                    p[k] = eqs.pressure(rho);
+                    m[k] = md;
+                }
+            });
+    } else {
+        density
+            .par_chunks_mut(CHUNK)
+            .zip(pressure.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, (d, p))| {
+                for k in 0..d.len() {
+                    let (rho, _) = one(c * CHUNK + k);
+                    d[k] = rho;
+                    p[k] = eqs.pressure(rho);
+                }
+            });
+    }
+}
+
+/// Writes the pressure terms neighbours read into the rows: `p / rho` and `1 / rho`.
+pub(crate) fn pack_pass(rows: &mut [Row], density: &[f32], pressure: &[f32]) {
+    rows.par_chunks_mut(CHUNK)
+        .zip(density.par_chunks(CHUNK))
+        .zip(pressure.par_chunks(CHUNK))
+        .for_each(|((r, d), p)| {
+            for k in 0..r.len() {
+                let inv = 1.0 / d[k];
+                r[k].0[3] = p[k] * inv;
+                r[k].0[7] = inv;
+            }
+        });
+}
+
+/// Result of the force pass over one chunk.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct ChunkForces {
+    /// Largest |a| in the chunk.
+    pub a_max: f32,
+    /// First particle (index) whose state or acceleration is not finite.
+    pub bad: Option<u32>,
+}
+
+/// Accelerations of every particle: pressure (eq 4, or eq 7 for pairs with a negative
+/// pressure), viscosity (eq 5 in the `2 (d + 2)` form), gravity and the Akinci boundary terms.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn force_pass(
+    eqs: &Eqs,
+    rows: &[Row],
+    brows: &[Row],
+    lists: &NeighborLists,
+    density: &[f32],
+    pressure: &[f32],
+    mean_dist: &[f32],
+    acc: &mut [Vector],
+    out: &mut Vec<ChunkForces>,
+) {
+    out.clear();
+    out.resize(acc.len().div_ceil(CHUNK), ChunkForces::default());
+    acc.par_chunks_mut(CHUNK)
+        .zip(out.par_iter_mut())
+        .enumerate()
+        .for_each(|(c, (a, o))| {
+            let mut a_max2 = 0.0f32;
+            for (k, a) in a.iter_mut().enumerate() {
+                let i = c * CHUNK + k;
+                let ai = force_on(eqs, rows, brows, lists, density, pressure, mean_dist, i);
+                *a = ai;
+                let a2 = ai.length_squared();
+                let finite = a2.is_finite() && rows[i].0.iter().all(|v| v.is_finite());
+                if !finite {
+                    if o.bad.is_none() {
+                        o.bad = Some(i as u32);
+                    }
+                } else if a2 > a_max2 {
+                    a_max2 = a2;
+                }
+            }
+            o.a_max = a_max2.sqrt();
+        });
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn force_on(
+    eqs: &Eqs,
+    rows: &[Row],
+    brows: &[Row],
+    lists: &NeighborLists,
+    density: &[f32],
+    pressure: &[f32],
+    mean_dist: &[f32],
+    i: usize,
+) -> Vector {
+    let (fl, bl) = lists.of(i);
+    #[cfg(target_arch = "x86_64")]
+    if super::simd::avx2() {
+        // SAFETY: AVX2 and FMA were detected; list indices are in bounds.
+        let a = unsafe {
+            super::simd::force_sums(
+                eqs,
+                rows,
+                brows,
+                mean_dist,
+                fl,
+                bl,
+                i,
+                pressure[i],
+                density[i],
+            )
+        };
+        return a + eqs.gravity;
+    }
+    let ri = &rows[i];
+    let xi = ri.pos();
+    let vi = ri.vel();
+    let rho_i = density[i];
+    let p_i = pressure[i];
+    let kern = eqs.kernel;
+    let rep = eqs.repulsive();
+    let md_i = if rep && eqs.rep_mean {
+        mean_dist[i]
+    } else {
+        0.0
+    };
+    // sum over fluid neighbours of coef * x_ij, split so that the 1/rho_i factor comes last
+    let mut acc_p = Vector::ZERO;
+    let mut acc_v = Vector::ZERO;
+    for &j in fl {
+        let rj = &rows[j as usize];
+        let d = xi - rj.pos();
+        let r2 = d.length_squared();
+        if r2 >= eqs.support2 {
+            continue;
+        }
+        let r = r2.sqrt();
+        let g = kern.dw_dr(r) / r.max(1e-9 * kern.h());
+        let inv_rho_j = rj.0[7];
+        let p_over_rho_j = rj.0[3];
+        let mut cp = p_i * inv_rho_j + p_over_rho_j;
+        if rep && (p_i < 0.0 || p_over_rho_j < 0.0) {
+            let inv_w = if eqs.rep_mean {
+                eqs.inv_w_ref(0.5 * (md_i + mean_dist[j as usize]))
+            } else {
+                eqs.inv_w_rest
+            };
+            let f = kern.w(r) * inv_w;
+            let f2 = f * f;
+            cp = eqs.rep_k * (p_i.abs() * inv_rho_j + p_over_rho_j.abs()) * f2 * f2;
+        }
+        acc_p += d * (cp * g);
+        let vij = vi - rj.vel();
+        acc_v += d * (inv_rho_j * vij.dot(d) / (r2 + eqs.eps_h2) * g);
+    }
+    let mut a = acc_p * (-0.5 * eqs.mass / rho_i) + acc_v * (eqs.visc * eqs.mass);
+    // boundary samples (Akinci 2012)
+    let p_term = p_i / (rho_i * rho_i);
+    let mut bp = Vector::ZERO;
+    let mut bv = Vector::ZERO;
+    for &b in bl {
+        let rb = &brows[b as usize];
+        let d = xi - rb.pos();
+        let r2 = d.length_squared();
+        if r2 >= eqs.support2 {
+            continue;
+        }
+        let r = r2.sqrt();
+        let g = kern.dw_dr(r) / r.max(1e-9 * kern.h());
+        let psi = rb.0[3];
+        let mut cp = p_term;
+        if rep && p_i < 0.0 {
+            let inv_w = if eqs.rep_mean {
+                eqs.inv_w_ref(md_i)
+            } else {
+                eqs.inv_w_rest
+            };
+            let f = kern.w(r) * inv_w;
+            let f2 = f * f;
+            cp = eqs.rep_k * p_term.abs() * f2 * f2;
+        }
+        bp += d * (psi * cp * g);
+        let nu_b = rb.0[7];
+        if nu_b > 0.0 {
+            let vib = vi - rb.vel();
+            bv += d * (nu_b * psi * vib.dot(d) / (r2 + eqs.eps_h2) * g);
+        }
+    }
+    a += -bp + bv * (10.0 * eqs.inv_rho0);
+    a + eqs.gravity
+}
+
+/// Symplectic Euler: `v += a dt`, `x += v dt`. Returns the largest new speed.
+pub(crate) fn integrate_pass(rows: &mut [Row], acc: &[Vector], dt: f32) -> f32 {
+    rows.par_chunks_mut(CHUNK)
+        .zip(acc.par_chunks(CHUNK))
+        .map(|(r, a)| {
+            let mut v2max = 0.0f32;
+            for k in 0..r.len() {
+                let v = r[k].vel() + a[k] * dt;
+                let x = r[k].pos() + v * dt;
+                r[k].set_vel(v);
+                r[k].set_pos(x);
+                v2max = v2max.max(v.length_squared());
+            }
+            v2max
+        })
+        .reduce(|| 0.0, f32::max)
+        .sqrt()
+}

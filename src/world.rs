@@ -1,0 +1,785 @@
+//! [`FluidWorld`]: the fluid, its boundaries, and the step.
+
+use crate::boundary::{BoundarySamples, box_tank_samples};
+use crate::error::{SphError, SphResult};
+use crate::fluid::{FluidParticles, NO_INDEX, Row};
+use crate::grid::{GridScratch, UniformGrid};
+use crate::kernel::CubicSpline;
+use crate::math::{Pose, Vector};
+use crate::params::{
+    FluidParams, NegativePressure, RepulsionReference, SolverParams, SpeedOfSound,
+};
+use crate::solver::neighbors::NeighborLists;
+use crate::solver::timestep::time_step;
+use crate::solver::wcsph::{self, ChunkForces, Eqs};
+use crate::stats::{FrameReport, StageTimes, StepStats};
+use std::ops::Range;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Handle of a boundary object added to a [`FluidWorld`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct BoundaryHandle(pub u32);
+
+/// Options of a boundary object.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoundaryOptions {
+    /// Boundary friction as a multiple of the fluid's kinematic viscosity: 0 is a free-slip
+    /// wall (pressure only), 1 a wall that drags like fluid.
+    pub friction: f32,
+}
+
+impl Default for BoundaryOptions {
+    fn default() -> Self {
+        Self { friction: 0.0 }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct BoundaryObject {
+    samples: BoundarySamples,
+    pose: Pose,
+    options: BoundaryOptions,
+}
+
+/// One particle as read back from a [`FluidWorld`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParticleData {
+    /// Stable id (survives the internal reordering).
+    pub id: u32,
+    /// Position in m.
+    pub position: Vector,
+    /// Velocity in m/s.
+    pub velocity: Vector,
+    /// Density in kg/m³ (as of the last step).
+    pub density: f32,
+    /// Pressure in Pa (as of the last step).
+    pub pressure: f32,
+}
+
+/// Builder of a [`FluidWorld`]; parameters are validated by [`FluidWorldBuilder::build`].
+#[derive(Debug, Clone)]
+pub struct FluidWorldBuilder {
+    fluid: FluidParams,
+    solver: SolverParams,
+    gravity: Vector,
+    pool: Option<Arc<rayon::ThreadPool>>,
+}
+
+impl Default for FluidWorldBuilder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl FluidWorldBuilder {
+    /// Default water (spacing 2 cm), default solver settings, gravity `(0, -9.81, 0)`.
+    pub fn new() -> Self {
+        Self {
+            fluid: FluidParams::default(),
+            solver: SolverParams::default(),
+            gravity: Vector::new(0.0, -9.81, 0.0),
+            pool: None,
+        }
+    }
+
+    /// Sets all fluid parameters.
+    pub fn fluid(mut self, fluid: FluidParams) -> Self {
+        self.fluid = fluid;
+        self
+    }
+
+    /// Sets the particle spacing in metres.
+    pub fn spacing(mut self, spacing: f32) -> Self {
+        self.fluid.spacing = spacing;
+        self
+    }
+
+    /// Sets the speed of sound (and so the stiffness).
+    pub fn speed_of_sound(mut self, c: SpeedOfSound) -> Self {
+        self.fluid.speed_of_sound = c;
+        self
+    }
+
+    /// Sets the handling of negative pressure.
+    pub fn negative_pressure(mut self, n: NegativePressure) -> Self {
+        self.fluid.negative_pressure = n;
+        self
+    }
+
+    /// Sets all solver parameters.
+    pub fn solver(mut self, solver: SolverParams) -> Self {
+        self.solver = solver;
+        self
+    }
+
+    /// Sets gravity in m/s².
+    pub fn gravity(mut self, g: Vector) -> Self {
+        self.gravity = g;
+        self
+    }
+
+    /// Runs the fluid's parallel work on this pool (as Rapier's
+    /// `PhysicsPipeline::set_thread_pool`); without one, on the pool of the calling thread,
+    /// usually rayon's global pool.
+    pub fn thread_pool(mut self, pool: Arc<rayon::ThreadPool>) -> Self {
+        self.pool = Some(pool);
+        self
+    }
+
+    /// Validates the parameters and builds an empty world.
+    pub fn build(self) -> SphResult<FluidWorld> {
+        self.fluid.validate()?;
+        self.solver.validate()?;
+        if !self.gravity.is_finite() {
+            return Err(SphError::invalid(
+                "gravity",
+                format!("must be finite, got {:?}", self.gravity),
+            ));
+        }
+        Ok(FluidWorld {
+            kernel: CubicSpline::new(self.fluid.spacing),
+            fluid: self.fluid,
+            solver: self.solver,
+            gravity: self.gravity,
+            pool: self.pool,
+            particles: FluidParticles::default(),
+            boundaries: Vec::new(),
+            brows: Vec::new(),
+            bgrid: UniformGrid::default(),
+            boundary_dirty: true,
+            grid: UniformGrid::default(),
+            grid_scratch: GridScratch::default(),
+            order: Vec::new(),
+            visited: Vec::new(),
+            lists: NeighborLists::default(),
+            lists_valid: false,
+            drift: 0.0,
+            chunk_forces: Vec::new(),
+            c_s: None,
+            time: 0.0,
+            steps: 0,
+            v_max: 0.0,
+        })
+    }
+}
+
+/// A weakly compressible SPH fluid with its boundaries.
+///
+/// Build one with [`FluidWorld::builder`], fill it with [`FluidWorld::add_block`], add walls
+/// ([`FluidWorld::add_box_tank`], [`FluidWorld::add_boundary`]), then advance it with
+/// [`FluidWorld::step_frame`].
+///
+/// Particles are kept in grid-cell order and re-sorted as they move; every particle has a
+/// stable id, and readback ([`FluidWorld::particles`], [`FluidWorld::particle`]) gives ids with
+/// the values.
+#[derive(Debug)]
+pub struct FluidWorld {
+    fluid: FluidParams,
+    solver: SolverParams,
+    gravity: Vector,
+    kernel: CubicSpline,
+    pool: Option<Arc<rayon::ThreadPool>>,
+    particles: FluidParticles,
+    boundaries: Vec<BoundaryObject>,
+    brows: Vec<Row>,
+    bgrid: UniformGrid,
+    boundary_dirty: bool,
+    grid: UniformGrid,
+    grid_scratch: GridScratch,
+    order: Vec<u32>,
+    visited: Vec<u64>,
+    lists: NeighborLists,
+    lists_valid: bool,
+    /// Upper bound of the distance any particle moved since the lists were built.
+    drift: f32,
+    chunk_forces: Vec<ChunkForces>,
+    c_s: Option<f32>,
+    time: f64,
+    steps: u64,
+    v_max: f32,
+}
+
+impl FluidWorld {
+    /// A builder with default parameters.
+    pub fn builder() -> FluidWorldBuilder {
+        FluidWorldBuilder::new()
+    }
+
+    /// Fluid parameters.
+    pub fn fluid_params(&self) -> &FluidParams {
+        &self.fluid
+    }
+
+    /// Solver parameters.
+    pub fn solver_params(&self) -> &SolverParams {
+        &self.solver
+    }
+
+    /// Gravity in m/s².
+    pub fn gravity(&self) -> Vector {
+        self.gravity
+    }
+
+    /// The kernel in use (smoothing length = spacing).
+    pub fn kernel(&self) -> &CubicSpline {
+        &self.kernel
+    }
+
+    /// Simulated time in seconds.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Substeps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The speed of sound in use, once known (set at the first step for
+    /// [`SpeedOfSound::Auto`]).
+    pub fn speed_of_sound(&self) -> Option<f32> {
+        match self.fluid.speed_of_sound {
+            SpeedOfSound::Fixed(c) => Some(c),
+            SpeedOfSound::Auto { .. } => self.c_s,
+        }
+    }
+
+    /// Kinematic viscosity in use, once the speed of sound is known.
+    pub fn kinematic_viscosity(&self) -> Option<f32> {
+        self.speed_of_sound()
+            .map(|c| self.fluid.kinematic_viscosity(c))
+    }
+
+    /// Number of fluid particles.
+    pub fn num_particles(&self) -> usize {
+        self.particles.len()
+    }
+
+    /// Number of boundary samples of all boundary objects.
+    pub fn num_boundary_particles(&self) -> usize {
+        self.boundaries.iter().map(|b| b.samples.len()).sum()
+    }
+
+    /// Mass of one fluid particle in kg.
+    pub fn particle_mass(&self) -> f32 {
+        self.fluid.particle_mass()
+    }
+
+    /// Adds fluid particles on a cubic lattice of the fluid's spacing filling the box
+    /// `min..max`: the first layer sits half a spacing inside each face. Returns the ids given to
+    /// the new particles (consecutive).
+    pub fn add_block(&mut self, min: Vector, max: Vector) -> SphResult<Range<u32>> {
+        self.add_block_with_velocity(min, max, Vector::ZERO)
+    }
+
+    /// As [`FluidWorld::add_block`], with an initial velocity.
+    pub fn add_block_with_velocity(
+        &mut self,
+        min: Vector,
+        max: Vector,
+        velocity: Vector,
+    ) -> SphResult<Range<u32>> {
+        if !min.is_finite() || !max.is_finite() {
+            return Err(SphError::invalid("block", "corners must be finite"));
+        }
+        if !velocity.is_finite() {
+            return Err(SphError::invalid("block.velocity", "must be finite"));
+        }
+        let s = self.fluid.spacing;
+        let ext = max - min;
+        if ext.min_element() < s {
+            return Err(SphError::invalid(
+                "block",
+                format!("must be at least one spacing ({s} m) along every axis, got {ext:?}"),
+            ));
+        }
+        let n = |e: f32| (e / s + 1e-4).floor() as usize;
+        let (nx, ny, nz) = (n(ext.x), n(ext.y), n(ext.z));
+        let points: Vec<Vector> = (0..nz)
+            .flat_map(|k| {
+                (0..ny).flat_map(move |j| {
+                    (0..nx).map(move |i| {
+                        min + Vector::new(i as f32 + 0.5, j as f32 + 0.5, k as f32 + 0.5) * s
+                    })
+                })
+            })
+            .collect();
+        self.add_particles(&points, |_| velocity)
+    }
+
+    /// Adds particles at the given positions with velocities from `velocity(k)` for the `k`-th
+    /// point. Returns their ids.
+    pub fn add_particles(
+        &mut self,
+        positions: &[Vector],
+        velocity: impl Fn(usize) -> Vector,
+    ) -> SphResult<Range<u32>> {
+        let vels: Vec<Vector> = (0..positions.len()).map(&velocity).collect();
+        if let Some(k) = positions.iter().position(|p| !p.is_finite()) {
+            return Err(SphError::invalid(
+                format!("positions[{k}]"),
+                "must be finite",
+            ));
+        }
+        if let Some(k) = vels.iter().position(|v| !v.is_finite()) {
+            return Err(SphError::invalid(
+                format!("velocities[{k}]"),
+                "must be finite",
+            ));
+        }
+        let first = self.particles.index_of_id.len() as u32;
+        let rho0 = self.fluid.rest_density;
+        for (p, v) in positions.iter().zip(vels) {
+            self.particles.push(*p, v, rho0);
+        }
+        self.lists_valid = false;
+        Ok(first..first + positions.len() as u32)
+    }
+
+    /// Adds a boundary object: samples in the object's frame, placed at `pose`.
+    pub fn add_boundary(
+        &mut self,
+        samples: BoundarySamples,
+        pose: Pose,
+        options: BoundaryOptions,
+    ) -> SphResult<BoundaryHandle> {
+        if !(options.friction.is_finite() && options.friction >= 0.0) {
+            return Err(SphError::invalid(
+                "boundary.friction",
+                format!("must be finite and non-negative, got {}", options.friction),
+            ));
+        }
+        if !pose.is_finite() {
+            return Err(SphError::invalid("boundary.pose", "must be finite"));
+        }
+        self.boundaries.push(BoundaryObject {
+            samples,
+            pose,
+            options,
+        });
+        self.boundary_dirty = true;
+        self.lists_valid = false;
+        Ok(BoundaryHandle(self.boundaries.len() as u32 - 1))
+    }
+
+    /// Adds an open-top box tank whose wetted inner faces are `inner_min..inner_max`, sampled
+    /// with boundary particles at the fluid's spacing (see [`box_tank_samples`]).
+    pub fn add_box_tank(
+        &mut self,
+        inner_min: Vector,
+        inner_max: Vector,
+        options: BoundaryOptions,
+    ) -> SphResult<BoundaryHandle> {
+        if !inner_min.is_finite() || !inner_max.is_finite() {
+            return Err(SphError::invalid("tank", "corners must be finite"));
+        }
+        let ext = inner_max - inner_min;
+        if ext.min_element() <= 0.0 {
+            return Err(SphError::invalid(
+                "tank",
+                format!("inner_max must exceed inner_min along every axis, got extent {ext:?}"),
+            ));
+        }
+        let s = self.fluid.spacing;
+        let samples = BoundarySamples::from_points(box_tank_samples(inner_min, inner_max, s), s);
+        self.add_boundary(samples, Pose::IDENTITY, options)
+    }
+
+    /// Every particle, in the internal (cell) order.
+    pub fn particles(&self) -> impl ExactSizeIterator<Item = ParticleData> + '_ {
+        (0..self.particles.len()).map(|i| self.data_at(i))
+    }
+
+    fn data_at(&self, i: usize) -> ParticleData {
+        let p = &self.particles;
+        ParticleData {
+            id: p.id[i],
+            position: p.rows[i].pos(),
+            velocity: p.rows[i].vel(),
+            density: p.density[i],
+            pressure: p.pressure[i],
+        }
+    }
+
+    /// The particle with this id, if it exists.
+    pub fn particle(&self, id: u32) -> Option<ParticleData> {
+        let i = *self.particles.index_of_id.get(id as usize)?;
+        (i != NO_INDEX).then(|| self.data_at(i as usize))
+    }
+
+    /// Sets a particle's velocity. The value is not checked here: a non-finite velocity is
+    /// reported by the next step as [`SphError::NonFinite`].
+    pub fn set_velocity(&mut self, id: u32, velocity: Vector) -> SphResult<()> {
+        let i = self.index(id)?;
+        self.particles.rows[i].set_vel(velocity);
+        Ok(())
+    }
+
+    /// Sets a particle's position (checked by the next step, as [`FluidWorld::set_velocity`]).
+    pub fn set_position(&mut self, id: u32, position: Vector) -> SphResult<()> {
+        let i = self.index(id)?;
+        self.particles.rows[i].set_pos(position);
+        self.lists_valid = false;
+        Ok(())
+    }
+
+    fn index(&self, id: u32) -> SphResult<usize> {
+        match self.particles.index_of_id.get(id as usize) {
+            Some(&i) if i != NO_INDEX => Ok(i as usize),
+            _ => Err(SphError::UnknownParticle(id)),
+        }
+    }
+
+    /// Mean and max of `max(0, rho / rho0 - 1)` over the fluid particles (compression only).
+    pub fn density_error(&self) -> (f32, f32) {
+        let rho0 = self.fluid.rest_density;
+        let n = self.particles.len();
+        if n == 0 {
+            return (0.0, 0.0);
+        }
+        let mut sum = 0.0f64;
+        let mut max = 0.0f32;
+        for &rho in &self.particles.density {
+            let e = (rho / rho0 - 1.0).max(0.0);
+            sum += e as f64;
+            max = max.max(e);
+        }
+        ((sum / n as f64) as f32, max)
+    }
+
+    /// Mean number of neighbours (fluid and boundary, closer than the support radius, self
+    /// excluded) over the fluid particles, from the current neighbour lists.
+    pub fn mean_neighbor_count(&self) -> f32 {
+        let n = self.particles.len();
+        if n == 0 || !self.lists_valid {
+            return 0.0;
+        }
+        let s2 = self.kernel.support() * self.kernel.support();
+        let rows = &self.particles.rows;
+        let mut total = 0usize;
+        for i in 0..n {
+            let (fl, bl) = self.lists.of(i);
+            let p = rows[i].pos();
+            total += fl
+                .iter()
+                .filter(|&&j| (p - rows[j as usize].pos()).length_squared() < s2)
+                .count();
+            total += bl
+                .iter()
+                .filter(|&&b| (p - self.brows[b as usize].pos()).length_squared() < s2)
+                .count();
+        }
+        total as f32 / n as f32
+    }
+
+    /// Bytes held by the world's particle, boundary, grid and neighbour arrays.
+    pub fn heap_bytes(&self) -> usize {
+        self.particles.heap_bytes()
+            + self.brows.capacity() * 32
+            + self.grid.heap_bytes()
+            + self.bgrid.heap_bytes()
+            + self.lists.heap_bytes()
+            + self.order.capacity() * 4
+            + self.visited.capacity() * 8
+    }
+
+    fn in_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
+        match self.pool.clone() {
+            Some(pool) => pool.install(|| f(self)),
+            None => f(self),
+        }
+    }
+
+    /// Advances the fluid by `frame_dt` seconds, taking as many substeps as the time-step
+    /// conditions require, up to [`SolverParams::max_substeps_per_frame`]. At that cap the frame
+    /// ends early: the report's `reached_substep_cap` is set and `simulated` says how much time
+    /// was covered (the world's clock has advanced by exactly that much).
+    pub fn step_frame(&mut self, frame_dt: f32) -> SphResult<FrameReport> {
+        if !(frame_dt.is_finite() && frame_dt > 0.0) {
+            return Err(SphError::invalid(
+                "frame_dt",
+                format!("must be positive and finite, got {frame_dt}"),
+            ));
+        }
+        let mut report = FrameReport {
+            substeps: 0,
+            simulated: 0.0,
+            reached_substep_cap: false,
+            dt_min: f32::INFINITY,
+            dt_max: 0.0,
+            neighbor_rebuilds: 0,
+            times: StageTimes::default(),
+        };
+        let mut remaining = frame_dt as f64;
+        // below this the remaining time is rounding noise
+        let tiny = frame_dt as f64 * 1e-6;
+        while remaining > tiny {
+            if report.substeps >= self.solver.max_substeps_per_frame {
+                report.reached_substep_cap = true;
+                break;
+            }
+            let s = self.substep(remaining as f32)?;
+            report.substeps += 1;
+            report.simulated += s.dt as f64;
+            remaining -= s.dt as f64;
+            report.dt_min = report.dt_min.min(s.dt);
+            report.dt_max = report.dt_max.max(s.dt);
+            report.neighbor_rebuilds += s.rebuilt_neighbors as u32;
+            report.times.add(&s.times);
+        }
+        if report.substeps == 0 {
+            report.dt_min = 0.0;
+        }
+        Ok(report)
+    }
+
+    /// One substep with the largest stable time step, at most `max_dt` seconds.
+    pub fn substep(&mut self, max_dt: f32) -> SphResult<StepStats> {
+        if !(max_dt.is_finite() && max_dt > 0.0) {
+            return Err(SphError::invalid(
+                "max_dt",
+                format!("must be positive and finite, got {max_dt}"),
+            ));
+        }
+        self.in_pool(|w| w.substep_inner(max_dt))
+    }
+
+    fn resolve_speed_of_sound(&mut self) -> f32 {
+        match self.fluid.speed_of_sound {
+            SpeedOfSound::Fixed(c) => c,
+            SpeedOfSound::Auto { factor } => {
+                if let Some(c) = self.c_s {
+                    return c;
+                }
+                let g = self.gravity.length();
+                let up = if g > 0.0 {
+                    -self.gravity / g
+                } else {
+                    Vector::Y
+                };
+                let rows = &self.particles.rows;
+                let mut lo = f32::INFINITY;
+                let mut hi = f32::NEG_INFINITY;
+                let mut v_max = 0.0f32;
+                for r in rows {
+                    let h = r.pos().dot(up);
+                    lo = lo.min(h);
+                    hi = hi.max(h);
+                    v_max = v_max.max(r.vel().length());
+                }
+                for b in &self.brows {
+                    lo = lo.min(b.pos().dot(up));
+                }
+                let height = if hi > lo { hi - lo } else { 0.0 };
+                let c = factor * (2.0 * g * height).sqrt().max(v_max).max(0.1);
+                self.c_s = Some(c);
+                c
+            }
+        }
+    }
+
+    fn rebuild_boundary(&mut self) {
+        let rho0 = self.fluid.rest_density;
+        let mut rows = Vec::with_capacity(self.num_boundary_particles());
+        // the viscosity of boundaries needs nu, known once c_s is
+        let nu = self
+            .c_s
+            .or(match self.fluid.speed_of_sound {
+                SpeedOfSound::Fixed(c) => Some(c),
+                _ => None,
+            })
+            .map(|c| self.fluid.kinematic_viscosity(c))
+            .unwrap_or(0.0);
+        for b in &self.boundaries {
+            for (p, v) in b.samples.points().iter().zip(b.samples.volumes()) {
+                let mut row = Row::default();
+                row.set_pos(b.pose * *p);
+                row.0[3] = rho0 * v;
+                row.0[7] = b.options.friction * nu;
+                rows.push(row);
+            }
+        }
+        let mut order = Vec::new();
+        self.bgrid.build(
+            rows.len(),
+            |i| rows[i].pos(),
+            0.5 * self.search_radius(),
+            &mut GridScratch::default(),
+            &mut order,
+        );
+        self.brows = order.iter().map(|&i| rows[i as usize]).collect();
+        self.boundary_dirty = false;
+    }
+
+    fn search_radius(&self) -> f32 {
+        self.kernel.support() * (1.0 + self.solver.neighbor_skin)
+    }
+
+    fn rebuild_neighbors(&mut self) {
+        let radius = self.search_radius();
+        let rows = &self.particles.rows;
+        self.grid.build(
+            rows.len(),
+            |i| rows[i].pos(),
+            radius,
+            &mut self.grid_scratch,
+            &mut self.order,
+        );
+        self.particles.permute(&self.order, &mut self.visited);
+        self.lists.build(
+            &self.particles.rows,
+            &self.grid,
+            &self.brows,
+            &self.bgrid,
+            radius,
+        );
+        self.lists_valid = true;
+        self.drift = 0.0;
+    }
+
+    fn eqs(&self, c_s: f32) -> Eqs {
+        Eqs::new(&self.fluid, c_s, self.gravity)
+    }
+
+    fn substep_inner(&mut self, max_dt: f32) -> SphResult<StepStats> {
+        let t0 = Instant::now();
+        let c_s = self.resolve_speed_of_sound();
+        if self.boundary_dirty {
+            self.rebuild_boundary();
+            self.lists_valid = false;
+        }
+        let needs_md = matches!(
+            self.fluid.negative_pressure,
+            NegativePressure::Repulsive {
+                reference: RepulsionReference::MeanNeighborDistance,
+                ..
+            }
+        );
+        if needs_md && self.particles.mean_dist.len() != self.particles.len() {
+            self.particles.mean_dist.resize(self.particles.len(), 0.0);
+        }
+        let skin = self.search_radius() - self.kernel.support();
+        let rebuilt = !self.lists_valid || 2.0 * self.drift >= skin;
+        if rebuilt {
+            self.rebuild_neighbors();
+        }
+        let t1 = Instant::now();
+        let eqs = self.eqs(c_s);
+        let p = &mut self.particles;
+        wcsph::density_pass(
+            &eqs,
+            &p.rows,
+            &self.brows,
+            &self.lists,
+            &mut p.density,
+            &mut p.pressure,
+            &mut p.mean_dist,
+        );
+        wcsph::pack_pass(&mut p.rows, &p.density, &p.pressure);
+        let t2 = Instant::now();
+        wcsph::force_pass(
+            &eqs,
+            &p.rows,
+            &self.brows,
+            &self.lists,
+            &p.density,
+            &p.pressure,
+            &p.mean_dist,
+            &mut p.acc,
+            &mut self.chunk_forces,
+        );
+        let t3 = Instant::now();
+        let a_max = self
+            .chunk_forces
+            .iter()
+            .map(|c| c.a_max)
+            .fold(0.0f32, f32::max);
+        if let Some(bad) = self.first_bad() {
+            return Err(bad);
+        }
+        let nu = self.fluid.kinematic_viscosity(c_s);
+        let (dt, limit) = time_step(
+            &self.solver,
+            self.kernel.h(),
+            c_s,
+            self.v_max,
+            a_max,
+            nu,
+            max_dt,
+        );
+        let p = &mut self.particles;
+        let v_max = wcsph::integrate_pass(&mut p.rows, &p.acc, dt);
+        if !v_max.is_finite() {
+            // only reachable through overflow of finite values
+            let i = p
+                .rows
+                .iter()
+                .position(|r| !(r.pos().is_finite() && r.vel().is_finite()))
+                .unwrap_or(0);
+            return Err(SphError::NonFinite {
+                id: p.id[i],
+                what: "overflowed to a non-finite position or velocity in integration".into(),
+                step: self.steps,
+                time: self.time,
+            });
+        }
+        self.v_max = v_max;
+        self.drift += v_max * dt;
+        self.time += dt as f64;
+        self.steps += 1;
+        let t4 = Instant::now();
+        Ok(StepStats {
+            dt,
+            dt_limit: limit,
+            rebuilt_neighbors: rebuilt,
+            max_speed: v_max,
+            max_acceleration: a_max,
+            times: StageTimes {
+                neighbors: (t1 - t0).as_secs_f64(),
+                density: (t2 - t1).as_secs_f64(),
+                forces: (t3 - t2).as_secs_f64(),
+                integrate: (t4 - t3).as_secs_f64(),
+            },
+        })
+    }
+
+    /// The error for the lowest-id particle the force pass flagged, if any.
+    fn first_bad(&self) -> Option<SphError> {
+        let p = &self.particles;
+        // a chunk flags only its first bad particle; scan flagged chunks fully for the lowest id
+        let mut best: Option<(u32, usize)> = None;
+        for (c, cf) in self.chunk_forces.iter().enumerate() {
+            if cf.bad.is_none() {
+                continue;
+            }
+            let begin = c * crate::solver::neighbors::CHUNK;
+            let end = (begin + crate::solver::neighbors::CHUNK).min(p.len());
+            for i in begin..end {
+                let own = p.rows[i].pos().is_finite() && p.rows[i].vel().is_finite();
+                let ok = own && p.acc[i].is_finite() && p.density[i].is_finite();
+                if !ok && best.is_none_or(|(id, _)| p.id[i] < id) {
+                    best = Some((p.id[i], i));
+                }
+            }
+        }
+        let (id, i) = best?;
+        let r = &p.rows[i];
+        let what = if !r.pos().is_finite() {
+            format!("has position {:?}", r.pos())
+        } else if !r.vel().is_finite() {
+            format!("has velocity {:?}", r.vel())
+        } else {
+            format!(
+                "got acceleration {:?} (density {}, pressure {}), from a non-finite neighbour or parameter",
+                p.acc[i], p.density[i], p.pressure[i]
+            )
+        };
+        Some(SphError::NonFinite {
+            id,
+            what,
+            step: self.steps,
+            time: self.time,
+        })
+    }
+}

@@ -1,0 +1,174 @@
+//! Hydrostatic pressure in a settled water column against the analytic `p = rho0 g d`.
+
+use sleepy_sph::math::Vector;
+use sleepy_sph::{BoundaryOptions, FluidWorld};
+
+const SPACING: f32 = 0.02;
+/// Initial water depth (the block fills `0..DEPTH`).
+const DEPTH: f32 = 0.5;
+/// Tank cross-section (x and z), 8 particles across.
+const WIDTH: f32 = 0.2;
+const RHO0: f64 = 1000.0;
+const G: f64 = 9.81;
+/// Settling: velocities are multiplied by this factor after every substep (a damped relaxation;
+/// it removes the kinetic energy of the column's slow acoustic mode, which the default artificial
+/// viscosity, alpha = 0.02, leaves almost undamped). The measurement window is undamped.
+const DAMPING: f32 = 0.98;
+const SETTLE_TIME: f64 = 0.6;
+const WINDOW: f64 = 0.2;
+
+fn kinetic_energy(world: &FluidWorld) -> f64 {
+    let m = world.particle_mass() as f64;
+    world
+        .particles()
+        .map(|p| 0.5 * m * p.velocity.length_squared() as f64)
+        .sum()
+}
+
+/// Mean y of the top particle layer (the particles within half a spacing of the highest one).
+fn top_layer(world: &FluidWorld) -> f64 {
+    let ymax = world
+        .particles()
+        .map(|p| p.position.y)
+        .fold(f32::NEG_INFINITY, f32::max);
+    let (sum, n) = world
+        .particles()
+        .filter(|p| p.position.y > ymax - 0.5 * SPACING)
+        .fold((0.0f64, 0usize), |(s, n), p| {
+            (s + p.position.y as f64, n + 1)
+        });
+    sum / n as f64
+}
+
+#[test]
+fn hydrostatic() {
+    let mut world = FluidWorld::builder()
+        .spacing(SPACING)
+        .build()
+        .expect("valid parameters");
+    world
+        .add_box_tank(
+            Vector::ZERO,
+            Vector::new(WIDTH, DEPTH + 0.2, WIDTH),
+            BoundaryOptions { friction: 0.0 },
+        )
+        .expect("tank");
+    let ids = world
+        .add_block(Vector::ZERO, Vector::new(WIDTH, DEPTH, WIDTH))
+        .expect("block");
+    let n = world.num_particles();
+
+    // 1. settle with velocity damping
+    let mut steps = 0u64;
+    while world.time() < SETTLE_TIME {
+        world.substep(1e-3).expect("settling step");
+        for id in ids.clone() {
+            let v = world.particle(id).expect("live particle").velocity;
+            world.set_velocity(id, v * DAMPING).expect("live particle");
+        }
+        steps += 1;
+    }
+    let ke = kinetic_energy(&world);
+    let v_rms = (2.0 * ke / (world.particle_mass() as f64 * n as f64)).sqrt();
+    println!(
+        "{n} particles, c_s = {:?} m/s; after {steps} damped substeps (t = {:.3} s): \
+         kinetic energy {ke:.3e} J, v_rms {v_rms:.3e} m/s",
+        world.speed_of_sound(),
+        world.time()
+    );
+    // settled: kinetic energy below 1e-4 of the free-fall value, i.e. the rms speed below 1 % of
+    // the free-fall speed sqrt(2 g H) (about 3.1 m/s)
+    let v_free = (2.0 * G * DEPTH as f64).sqrt();
+    assert!(
+        v_rms < 0.01 * v_free,
+        "the column did not settle: v_rms = {v_rms:.3e} m/s after damping"
+    );
+
+    // 2. undamped window: average pressure per slab and the surface height over time
+    let depths = [0.05f64, 0.1, 0.2, 0.3, 0.4, 0.45];
+    let wall_margin = SPACING; // skip the outermost layer next to the side walls
+    let mut p_sum = vec![0.0f64; depths.len()];
+    let mut d_sum = vec![0.0f64; depths.len()];
+    let mut count = vec![0usize; depths.len()];
+    let mut surface_sum = 0.0f64;
+    let mut samples = 0usize;
+    let t_end = world.time() + WINDOW;
+    while world.time() < t_end {
+        world.substep(1e-3).expect("measurement step");
+        // free surface: half a spacing above the mean of the top particle layer
+        let surface = top_layer(&world) + 0.5 * SPACING as f64;
+        surface_sum += surface;
+        samples += 1;
+        for p in world.particles() {
+            let x = p.position;
+            let inner = x.x > wall_margin
+                && x.x < WIDTH - wall_margin
+                && x.z > wall_margin
+                && x.z < WIDTH - wall_margin;
+            if !inner {
+                continue;
+            }
+            let d = surface - x.y as f64;
+            for (k, &target) in depths.iter().enumerate() {
+                if (d - target).abs() < 0.5 * SPACING as f64 {
+                    p_sum[k] += p.pressure as f64;
+                    d_sum[k] += d;
+                    count[k] += 1;
+                }
+            }
+        }
+    }
+    let surface = surface_sum / samples as f64;
+    let h = surface; // the floor (inner face of the tank) is at y = 0
+    let scale = RHO0 * G * h;
+    println!(
+        "surface (top layer + spacing/2) at y = {surface:.4} m (initial {DEPTH}); \
+         rho0 g H = {scale:.1} Pa; averaged over {samples} substeps"
+    );
+    println!("  depth [m]   p_sim [Pa]   rho0 g d [Pa]   error / (rho0 g H)");
+    let mut worst = 0.0f64;
+    let mut rows = Vec::new();
+    for k in 0..depths.len() {
+        assert!(
+            count[k] > 0,
+            "no particle in the slab at depth {}",
+            depths[k]
+        );
+        let p = p_sum[k] / count[k] as f64;
+        let d = d_sum[k] / count[k] as f64;
+        let exact = RHO0 * G * d;
+        let err = (p - exact) / scale;
+        println!("  {d:9.4}   {p:10.1}   {exact:13.1}   {err:+.4}");
+        rows.push(format!("d = {d:.3} m: {p:.1} vs {exact:.1} Pa ({err:+.4})"));
+        worst = worst.max(err.abs());
+    }
+    // least-squares slope of p against d, in units of rho0 g (analytic value 1)
+    let pts: Vec<(f64, f64)> = (0..depths.len())
+        .map(|k| (d_sum[k] / count[k] as f64, p_sum[k] / count[k] as f64))
+        .collect();
+    let nd = pts.len() as f64;
+    let (md, mp) = (
+        pts.iter().map(|q| q.0).sum::<f64>() / nd,
+        pts.iter().map(|q| q.1).sum::<f64>() / nd,
+    );
+    let slope = pts.iter().map(|q| (q.0 - md) * (q.1 - mp)).sum::<f64>()
+        / pts.iter().map(|q| (q.0 - md).powi(2)).sum::<f64>();
+    println!(
+        "fitted dp/dd = {:.3} rho0 g (analytic 1)",
+        slope / (RHO0 * G)
+    );
+    let (mean_err, max_err) = world.density_error();
+    println!(
+        "density error: mean {mean_err:.4}, max {max_err:.4}; worst pressure error {worst:.4}"
+    );
+    assert!(
+        worst <= 0.05,
+        "hydrostatic pressure (analytic p = rho0 g d, d from the measured surface) off by more \
+         than 5 % of rho0 g H = {scale:.1} Pa: {rows:?}"
+    );
+    assert!(
+        mean_err <= 0.01,
+        "mean density error {mean_err:.4} > 1 % (analytic rest state: rho = rho0 (1 + p gamma / \
+         (rho0 c^2))^(1/gamma), about 0.5 % at the floor)"
+    );
+}
