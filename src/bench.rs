@@ -118,6 +118,6 @@ pub fn run(opts: &BenchOptions) -> SphResult<BenchResult> {
         density_error_mean: em,
         density_error_max: ex,
         speed_of_sound: world.speed_of_sound().unwrap_or(0.0),
-        simd: crate::solver::simd_name(),
+        simd: world.simd_in_use(),
     })
 }

@@ -42,10 +42,16 @@ pub mod math {
 
 pub use error::{SphError, SphResult};
 pub use params::{
-    FluidParams, NegativePressure, RepulsionReference, SolverParams, SpeedOfSound, Viscosity,
+    FluidParams, NegativePressure, RepulsionReference, SimdMode, SolverParams, SpeedOfSound,
+    Viscosity,
 };
 pub use stats::{DtLimit, FrameReport, StageTimes, StepStats};
 pub use world::{BoundaryHandle, BoundaryOptions, FluidWorld, FluidWorldBuilder, ParticleData};
+
+/// The README's examples, compiled and run as doc tests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
 
 /// The common imports.
 pub mod prelude {

@@ -34,10 +34,12 @@ impl Default for SpeedOfSound {
 /// `2 (d + 2)` form, which is stable where the kernel's own Laplacian changes sign:
 ///
 /// ```text
-/// a_i += 2 (d + 2) nu  sum_j (m_j / rho_j) (v_ij . x_ij) / (|x_ij|^2 + 0.01 h^2)  grad W_ij
+/// a_i += 2 (d + 2) nu  sum_j m (1/rho_i + 1/rho_j)/2 (v_ij . x_ij) / (|x_ij|^2 + 0.01 h^2)  grad W_ij
 /// ```
 ///
-/// with `d = 3`. The pair term is antisymmetric, so viscosity conserves linear momentum.
+/// with `d = 3`. The neighbour volume is the mean `m (1/rho_i + 1/rho_j) / 2` rather than
+/// `m / rho_j`, so the pair forces are exactly opposite and viscosity conserves linear momentum
+/// also where densities differ (near a free surface).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum Viscosity {
@@ -82,8 +84,10 @@ pub enum NegativePressure {
     Clamp,
     /// The paper's eq 7, made repulsive and pair-symmetric: for a pair where either pressure
     /// is negative the pressure term is replaced by
-    /// `a_i = - sum_j k m_j (|p_i| + |p_j|) / (2 rho_i rho_j) (W(r_ij) / W(dr))^4 grad W_ij`,
-    /// which pushes along `x_i - x_j` and is antisymmetric in the pair.
+    /// `a_i = - sum_j k m (|p_i| + |p_j|) / (rho_i rho_j) (W(r_ij) / W(dr))^4 grad W_ij`
+    /// (the pressure term's form with `|p|`, scaled by `k f^4`), which pushes along `x_i - x_j`
+    /// and is antisymmetric in the pair. Against boundary samples the Akinci pressure term
+    /// uses `|p_i|` scaled the same way.
     Repulsive {
         /// Dimensionless coefficient `k`.
         k: f32,
@@ -91,7 +95,6 @@ pub enum NegativePressure {
         reference: RepulsionReference,
     },
 }
-
 
 /// Physical parameters of the fluid.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -125,6 +128,18 @@ impl Default for FluidParams {
     }
 }
 
+/// Which instructions the neighbour loops use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SimdMode {
+    /// AVX2 + FMA where the processor has them (checked at run time), portable scalar code
+    /// elsewhere.
+    #[default]
+    Auto,
+    /// Always the portable scalar code.
+    Scalar,
+}
+
 /// Numerical parameters of the solver.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -144,6 +159,9 @@ pub struct SolverParams {
     /// with radius `support * (1 + skin)` and reused until some particle may have moved half the
     /// skin. 0 rebuilds every step.
     pub neighbor_skin: f32,
+    /// Instruction set of the neighbour loops. Results are bit-identical across thread counts
+    /// on one path; the two paths round differently.
+    pub simd: SimdMode,
 }
 
 impl Default for SolverParams {
@@ -155,6 +173,7 @@ impl Default for SolverParams {
             max_dt: 0.005,
             max_substeps_per_frame: 2000,
             neighbor_skin: 0.1,
+            simd: SimdMode::Auto,
         }
     }
 }

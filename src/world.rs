@@ -280,8 +280,17 @@ impl FluidWorld {
         max: Vector,
         velocity: Vector,
     ) -> SphResult<Range<u32>> {
-        if !min.is_finite() || !max.is_finite() {
-            return Err(SphError::invalid("block", "corners must be finite"));
+        if !min.is_finite() {
+            return Err(SphError::invalid(
+                "block.min",
+                format!("must be finite, got {min:?}"),
+            ));
+        }
+        if !max.is_finite() {
+            return Err(SphError::invalid(
+                "block.max",
+                format!("must be finite, got {max:?}"),
+            ));
         }
         if !velocity.is_finite() {
             return Err(SphError::invalid("block.velocity", "must be finite"));
@@ -290,8 +299,10 @@ impl FluidWorld {
         let ext = max - min;
         if ext.min_element() < s {
             return Err(SphError::invalid(
-                "block",
-                format!("must be at least one spacing ({s} m) along every axis, got {ext:?}"),
+                "block.max",
+                format!(
+                    "must exceed block.min by at least one spacing ({s} m) along every axis, got {ext:?}"
+                ),
             ));
         }
         let n = |e: f32| (e / s + 1e-4).floor() as usize;
@@ -371,13 +382,22 @@ impl FluidWorld {
         inner_max: Vector,
         options: BoundaryOptions,
     ) -> SphResult<BoundaryHandle> {
-        if !inner_min.is_finite() || !inner_max.is_finite() {
-            return Err(SphError::invalid("tank", "corners must be finite"));
+        if !inner_min.is_finite() {
+            return Err(SphError::invalid(
+                "tank.inner_min",
+                format!("must be finite, got {inner_min:?}"),
+            ));
+        }
+        if !inner_max.is_finite() {
+            return Err(SphError::invalid(
+                "tank.inner_max",
+                format!("must be finite, got {inner_max:?}"),
+            ));
         }
         let ext = inner_max - inner_min;
         if ext.min_element() <= 0.0 {
             return Err(SphError::invalid(
-                "tank",
+                "tank.inner_max",
                 format!("inner_max must exceed inner_min along every axis, got extent {ext:?}"),
             ));
         }
@@ -482,6 +502,11 @@ impl FluidWorld {
             + self.lists.heap_bytes()
             + self.order.capacity() * 4
             + self.visited.capacity() * 8
+    }
+
+    /// Instruction set the neighbour loops use on this machine (`"avx2+fma"` or `"scalar"`).
+    pub fn simd_in_use(&self) -> &'static str {
+        crate::solver::simd_name(self.solver.simd)
     }
 
     fn in_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
@@ -633,13 +658,20 @@ impl FluidWorld {
             &self.brows,
             &self.bgrid,
             radius,
+            self.fluid.spacing,
+            crate::solver::use_simd(self.solver.simd),
         );
         self.lists_valid = true;
         self.drift = 0.0;
     }
 
     fn eqs(&self, c_s: f32) -> Eqs {
-        Eqs::new(&self.fluid, c_s, self.gravity)
+        Eqs::new(
+            &self.fluid,
+            c_s,
+            self.gravity,
+            crate::solver::use_simd(self.solver.simd),
+        )
     }
 
     fn substep_inner(&mut self, max_dt: f32) -> SphResult<StepStats> {
@@ -747,8 +779,11 @@ impl FluidWorld {
     /// The error for the lowest-id particle the force pass flagged, if any.
     fn first_bad(&self) -> Option<SphError> {
         let p = &self.particles;
-        // a chunk flags only its first bad particle; scan flagged chunks fully for the lowest id
-        let mut best: Option<(u32, usize)> = None;
+        // a chunk flags only its first bad particle; scan the flagged chunks fully. A particle
+        // whose own position or velocity is non-finite is the cause; its neighbours' non-finite
+        // accelerations are the effect, blamed only when no particle's own state is bad.
+        let mut own: Option<(u32, usize)> = None;
+        let mut effect: Option<(u32, usize)> = None;
         for (c, cf) in self.chunk_forces.iter().enumerate() {
             if cf.bad.is_none() {
                 continue;
@@ -756,13 +791,19 @@ impl FluidWorld {
             let begin = c * crate::solver::neighbors::CHUNK;
             let end = (begin + crate::solver::neighbors::CHUNK).min(p.len());
             for i in begin..end {
-                let own = p.rows[i].pos().is_finite() && p.rows[i].vel().is_finite();
-                let ok = own && p.acc[i].is_finite() && p.density[i].is_finite();
-                if !ok && best.is_none_or(|(id, _)| p.id[i] < id) {
-                    best = Some((p.id[i], i));
+                let id = p.id[i];
+                if !(p.rows[i].pos().is_finite() && p.rows[i].vel().is_finite()) {
+                    if own.is_none_or(|(b, _)| id < b) {
+                        own = Some((id, i));
+                    }
+                } else if !(p.acc[i].is_finite() && p.density[i].is_finite())
+                    && effect.is_none_or(|(b, _)| id < b)
+                {
+                    effect = Some((id, i));
                 }
             }
         }
+        let best = own.or(effect);
         let (id, i) = best?;
         let r = &p.rows[i];
         let what = if !r.pos().is_finite() {

@@ -8,9 +8,12 @@ use sleepy_sph::{BoundaryOptions, FluidWorld};
 const SPACING: f32 = 0.01;
 const SUBSTEPS: usize = 200;
 
+/// `(id, position bits, velocity bits)` of one particle.
+type Bits = (u32, [u32; 3], [u32; 3]);
+
 /// A small dam break (15 x 20 x 10 = 3000 particles in a box tank) run for 200 substeps on a
 /// pool of `threads` threads; returns `(id, position bits, velocity bits)` sorted by id.
-fn run(threads: usize) -> (Vec<(u32, [u32; 3], [u32; 3])>, u32) {
+fn run(threads: usize) -> (Vec<Bits>, u32) {
     let mut world = FluidWorld::builder()
         .spacing(SPACING)
         .thread_pool(common::pool(threads))
@@ -50,8 +53,14 @@ fn determinism_threads() {
     let (one, r1) = run(1);
     let (two, r2) = run(2);
     assert_eq!(one.len(), two.len(), "particle counts differ");
-    assert!(r1 > 1, "the run should rebuild the neighbour lists several times, got {r1}");
-    assert_eq!(r1, r2, "neighbour rebuild counts differ between 1 and 2 threads");
+    assert!(
+        r1 > 1,
+        "the run should rebuild the neighbour lists several times, got {r1}"
+    );
+    assert_eq!(
+        r1, r2,
+        "neighbour rebuild counts differ between 1 and 2 threads"
+    );
     let differing: Vec<u32> = one
         .iter()
         .zip(&two)

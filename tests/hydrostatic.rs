@@ -1,4 +1,15 @@
 //! Hydrostatic pressure in a settled water column against the analytic `p = rho0 g d`.
+//!
+//! Depth is measured by the mass above: hydrostatics says `p = g * (mass above per unit area)`,
+//! which for a column of rest-density water is `rho0 g d` with `d` the depth that mass would
+//! fill undisturbed. For a particle of the initial lattice layer `j` (counted from the floor, of
+//! `NY` layers) that is `d = (NY - j - 1/2) * spacing` (the particle carries half its own layer).
+//! This is independent of where SPH puts the free surface (with clamped pressure the top layer
+//! settles slightly into the one below, so a geometric surface height would misplace the datum). Settling uses velocity damping (not a larger viscosity): after each
+//! settling substep every velocity is multiplied by `DAMPING`. The pressures are then averaged
+//! over an undamped window of `WINDOW` seconds, per horizontal slab one spacing thick, skipping
+//! the particles within `WALL_MARGIN` of the side walls. The fluid uses the default parameters (artificial
+//! viscosity alpha = 0.02, `NegativePressure::Clamp`, speed of sound `Auto`).
 
 use sleepy_sph::math::Vector;
 use sleepy_sph::{BoundaryOptions, FluidWorld};
@@ -6,13 +17,18 @@ use sleepy_sph::{BoundaryOptions, FluidWorld};
 const SPACING: f32 = 0.02;
 /// Initial water depth (the block fills `0..DEPTH`).
 const DEPTH: f32 = 0.5;
-/// Tank cross-section (x and z), 8 particles across.
-const WIDTH: f32 = 0.2;
+/// Tank cross-section (x and z), 20 particles across. The wall samples' lattice carries some of
+/// the weight of the particles next to the walls (their corrugation acts like static friction),
+/// so the pressure is measured in the core, `WALL_MARGIN` from the walls; in a 10-particle-wide
+/// column that support reaches the core and its pressure gradient is about 9 % low.
+const WIDTH: f32 = 0.4;
+/// Pressures are averaged over particles at least this far from the side walls.
+const WALL_MARGIN: f32 = 0.1;
 const RHO0: f64 = 1000.0;
 const G: f64 = 9.81;
 /// Settling: velocities are multiplied by this factor after every substep (a damped relaxation;
 /// it removes the kinetic energy of the column's slow acoustic mode, which the default artificial
-/// viscosity, alpha = 0.02, leaves almost undamped). The measurement window is undamped.
+/// viscosity leaves almost undamped, and of the start-up motion). The window is undamped.
 const DAMPING: f32 = 0.98;
 const SETTLE_TIME: f64 = 0.6;
 const WINDOW: f64 = 0.2;
@@ -84,9 +100,18 @@ fn hydrostatic() {
         "the column did not settle: v_rms = {v_rms:.3e} m/s after damping"
     );
 
-    // 2. undamped window: average pressure per slab and the surface height over time
+    // 2. undamped window: average pressure per initial lattice layer
+    let nx = (WIDTH / SPACING).round() as u32;
+    let ny = (DEPTH / SPACING).round() as u32;
+    assert_eq!(n as u32, nx * nx * ny, "lattice size");
+    let layer_of = |id: u32| ((id - ids.start) / nx) % ny;
+    let depth_of = |j: u32| (ny as f64 - j as f64 - 0.5) * SPACING as f64;
     let depths = [0.05f64, 0.1, 0.2, 0.3, 0.4, 0.45];
-    let wall_margin = SPACING; // skip the outermost layer next to the side walls
+    let layers: Vec<u32> = depths
+        .iter()
+        .map(|&d| (ny as f64 - 0.5 - d / SPACING as f64).round() as u32)
+        .collect();
+    let wall_margin = WALL_MARGIN;
     let mut p_sum = vec![0.0f64; depths.len()];
     let mut d_sum = vec![0.0f64; depths.len()];
     let mut count = vec![0usize; depths.len()];
@@ -95,9 +120,7 @@ fn hydrostatic() {
     let t_end = world.time() + WINDOW;
     while world.time() < t_end {
         world.substep(1e-3).expect("measurement step");
-        // free surface: half a spacing above the mean of the top particle layer
-        let surface = top_layer(&world) + 0.5 * SPACING as f64;
-        surface_sum += surface;
+        surface_sum += top_layer(&world) + 0.5 * SPACING as f64;
         samples += 1;
         for p in world.particles() {
             let x = p.position;
@@ -108,21 +131,20 @@ fn hydrostatic() {
             if !inner {
                 continue;
             }
-            let d = surface - x.y as f64;
-            for (k, &target) in depths.iter().enumerate() {
-                if (d - target).abs() < 0.5 * SPACING as f64 {
+            let j = layer_of(p.id);
+            for (k, &layer) in layers.iter().enumerate() {
+                if j == layer {
                     p_sum[k] += p.pressure as f64;
-                    d_sum[k] += d;
+                    d_sum[k] += depth_of(j);
                     count[k] += 1;
                 }
             }
         }
     }
     let surface = surface_sum / samples as f64;
-    let h = surface; // the floor (inner face of the tank) is at y = 0
-    let scale = RHO0 * G * h;
+    let scale = RHO0 * G * DEPTH as f64;
     println!(
-        "surface (top layer + spacing/2) at y = {surface:.4} m (initial {DEPTH}); \
+        "geometric surface (top layer + spacing/2) at y = {surface:.4} m (initial {DEPTH}); \
          rho0 g H = {scale:.1} Pa; averaged over {samples} substeps"
     );
     println!("  depth [m]   p_sim [Pa]   rho0 g d [Pa]   error / (rho0 g H)");
@@ -163,7 +185,7 @@ fn hydrostatic() {
     );
     assert!(
         worst <= 0.05,
-        "hydrostatic pressure (analytic p = rho0 g d, d from the measured surface) off by more \
+        "hydrostatic pressure (analytic p = rho0 g d, d the depth of the mass above) off by more \
          than 5 % of rho0 g H = {scale:.1} Pa: {rows:?}"
     );
     assert!(

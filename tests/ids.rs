@@ -36,7 +36,9 @@ fn ids_survive_reordering() {
     assert_eq!(p.velocity, kick, "set_velocity must be read back by id");
 
     let snapshot = |w: &FluidWorld| -> HashMap<u32, (Vector, Vector)> {
-        w.particles().map(|p| (p.id, (p.position, p.velocity))).collect()
+        w.particles()
+            .map(|p| (p.id, (p.position, p.velocity)))
+            .collect()
     };
     let mut prev = snapshot(&world);
     let mut rebuilds = 0;
@@ -90,12 +92,25 @@ fn ids_survive_reordering() {
     // ids unique and complete
     let mut seen: Vec<u32> = world.particles().map(|p| p.id).collect();
     seen.sort_unstable();
-    assert_eq!(seen, (0..n as u32).collect::<Vec<_>>(), "ids must be 0..n, each once");
+    assert_eq!(
+        seen,
+        (0..n as u32).collect::<Vec<_>>(),
+        "ids must be 0..n, each once"
+    );
     // particle(id) agrees with the entry of particles()
     for p in world.particles() {
-        assert_eq!(world.particle(p.id), Some(p), "particle({}) differs from particles()", p.id);
+        assert_eq!(
+            world.particle(p.id),
+            Some(p),
+            "particle({}) differs from particles()",
+            p.id
+        );
     }
-    assert_eq!(world.particle(n as u32), None, "no particle beyond the last id");
+    assert_eq!(
+        world.particle(n as u32),
+        None,
+        "no particle beyond the last id"
+    );
     assert_eq!(
         world.set_velocity(n as u32, Vector::ZERO),
         Err(SphError::UnknownParticle(n as u32))

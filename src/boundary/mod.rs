@@ -7,12 +7,24 @@
 //! `-psi_b (p_i / rho_i^2) grad W_ib`, and friction through the viscosity term with the sample's
 //! velocity and volume `V_b`.
 //!
-//! Samples are placed half a spacing inside the solid, behind the surface the fluid touches, so
-//! that fluid particles, which settle about one spacing from the samples, fill the volume up to
-//! the surface (the first layer of a fluid block sits half a spacing from its faces).
+//! ## Where samples sit
+//!
+//! A fluid block puts its first layer half a spacing inside its faces, so a block that fills a
+//! tank touches the tank's wetted surface with the particles' own half-spacing extent. With
+//! Akinci volumes, one planar layer of samples gives a particle at distance `d` from the layer a
+//! density contribution of `0.214 rho0` at `d = 1.0 spacing`, where the missing fluid would give
+//! `0.150 rho0`; the two balance at `d = 1.1 spacing`. Samples therefore sit
+//! [`SAMPLE_INSET`]` = 0.6` spacing behind the wetted surface, so the first fluid layer is at
+//! rest density against it. Computed on the lattice (cubic spline, `h = spacing`), the first
+//! layer's `rho / rho0` is 0.999 at a face, 1.000 at an edge and 1.005 in a corner of a box tank
+//! (with the samples half a spacing behind the surface it would be 1.064, 1.111 and 1.148, which
+//! throws a resting block off the walls).
 
 mod samples;
 mod tank;
 
 pub use samples::BoundarySamples;
 pub use tank::box_tank_samples;
+
+/// Distance, in spacings, between a boundary's wetted surface and the layer of samples behind it.
+pub const SAMPLE_INSET: f32 = 0.6;

@@ -1,17 +1,15 @@
+use super::SAMPLE_INSET;
 use crate::math::Vector;
 
 /// Sample points of an open-top box tank whose inner (wetted) faces are the box
-/// `inner_min..inner_max`: a floor and four side walls, one layer, placed half a `spacing` behind
-/// the inner faces (see the module docs). The walls rise to `inner_max.y`. Points lie on a lattice
-/// of step close to `spacing` along each axis, each point once.
+/// `inner_min..inner_max`: a floor and four side walls, one layer, placed
+/// [`SAMPLE_INSET`]` * spacing` behind the inner faces (see the module docs). The walls rise to
+/// `inner_max.y`. Points lie on a lattice of step close to `spacing` along each axis, each point
+/// once.
 pub fn box_tank_samples(inner_min: Vector, inner_max: Vector, spacing: f32) -> Vec<Vector> {
-    let half = Vector::splat(0.5 * spacing);
-    let lo = inner_min - half;
-    let hi = Vector::new(
-        inner_max.x + 0.5 * spacing,
-        inner_max.y,
-        inner_max.z + 0.5 * spacing,
-    );
+    let inset = SAMPLE_INSET * spacing;
+    let lo = inner_min - Vector::splat(inset);
+    let hi = Vector::new(inner_max.x + inset, inner_max.y, inner_max.z + inset);
     let ext = hi - lo;
     let count = |e: f32| ((e / spacing).round() as i64).max(1);
     let (nx, ny, nz) = (count(ext.x), count(ext.y), count(ext.z));

@@ -5,7 +5,12 @@ pub(crate) mod simd;
 pub(crate) mod timestep;
 pub(crate) mod wcsph;
 
-/// Name of the instruction set the neighbour loops run with on this machine.
-pub(crate) fn simd_name() -> &'static str {
-    if simd::avx2() { "avx2+fma" } else { "scalar" }
+/// Whether the AVX2 loops run for this mode on this machine.
+pub(crate) fn use_simd(mode: crate::params::SimdMode) -> bool {
+    mode == crate::params::SimdMode::Auto && simd::avx2()
+}
+
+/// Name of the instruction set the neighbour loops run with for this mode on this machine.
+pub(crate) fn simd_name(mode: crate::params::SimdMode) -> &'static str {
+    if use_simd(mode) { "avx2+fma" } else { "scalar" }
 }

@@ -25,6 +25,7 @@ pub(crate) struct NeighborLists {
 impl NeighborLists {
     /// Builds the lists of all `rows` (sorted in `grid`'s order) against themselves and against
     /// `brows` (sorted in `bgrid`'s order), with search radius `radius`. Self is excluded.
+    #[allow(clippy::too_many_arguments)]
     pub fn build(
         &mut self,
         rows: &[Row],
@@ -32,12 +33,17 @@ impl NeighborLists {
         brows: &[Row],
         bgrid: &UniformGrid,
         radius: f32,
+        spacing: f32,
+        simd: bool,
     ) {
         let n = rows.len();
         let nchunks = n.div_ceil(CHUNK);
         self.chunks.resize_with(nchunks, Default::default);
         let r2 = radius * radius;
-        let simd = super::simd::avx2();
+
+        // first build of a chunk: reserve for a full ball of neighbours at rest spacing, so the
+        // lists do not grow by doubling (which would double the peak memory)
+        let ball = (4.0 / 3.0 * std::f32::consts::PI * (radius / spacing).powi(3)) as usize;
         self.chunks
             .par_iter_mut()
             .enumerate()
@@ -48,7 +54,11 @@ impl NeighborLists {
                 let last = lists.idx.len();
                 lists.off.clear();
                 lists.idx.clear();
-                let want = last + last / 16 + 64;
+                let want = if last == 0 {
+                    (end - begin) * ball
+                } else {
+                    last + last / 16 + 64
+                };
                 if lists.idx.capacity() < want {
                     lists.idx.reserve_exact(want);
                 }

@@ -300,8 +300,9 @@ mod x86 {
     ) -> Vector {
         unsafe {
             let k = K::new(eqs);
-            let s_p = _mm256_set1_ps(-0.5 * eqs.mass / rho_i);
-            let s_v = _mm256_set1_ps(eqs.visc * eqs.mass);
+            let s_p = _mm256_set1_ps(-eqs.mass / rho_i);
+            let s_v = _mm256_set1_ps(0.5 * eqs.visc * eqs.mass);
+            let inv_rho_i = _mm256_set1_ps(1.0 / rho_i);
             let s_bv = _mm256_set1_ps(10.0 * eqs.inv_rho0);
             let ri = &rows[i];
             let px = _mm256_set1_ps(ri.0[0]);
@@ -369,7 +370,10 @@ mod x86 {
                 let vdy = _mm256_sub_ps(vy_i, vy);
                 let vdz = _mm256_sub_ps(vz_i, vz);
                 let vd = _mm256_fmadd_ps(vdx, dx, _mm256_fmadd_ps(vdy, dy, _mm256_mul_ps(vdz, dz)));
-                let cv = _mm256_mul_ps(_mm256_mul_ps(inv_rho, vd), recip(_mm256_add_ps(r2, eps)));
+                let cv = _mm256_mul_ps(
+                    _mm256_mul_ps(_mm256_add_ps(inv_rho_i, inv_rho), vd),
+                    recip(_mm256_add_ps(r2, eps)),
+                );
                 let c = _mm256_mul_ps(_mm256_fmadd_ps(cp, s_p, _mm256_mul_ps(cv, s_v)), g);
                 ax = _mm256_fmadd_ps(dx, c, ax);
                 ay = _mm256_fmadd_ps(dy, c, ay);

@@ -1,6 +1,17 @@
 //! The per-particle passes of a WCSPH step: density and pressure (eqs 2, 3), forces (eqs 4, 5,
 //! 7 and the Akinci boundary terms), and symplectic Euler integration.
 //!
+//! Pressure acceleration:
+//!
+//! ```text
+//! a_i = - sum_j m (p_i + p_j) / (rho_i rho_j) grad W_ij  -  sum_b psi_b p_i / rho_i^2 grad W_ib
+//! ```
+//!
+//! This is the paper's eq 4 without its factor 1/2: as printed, eq 4 (Müller et al. 2003) is
+//! half the SPH estimate of `grad p / rho` (`sum_j V_j (p_i + p_j) grad W_ij ≈ grad p`), so a
+//! column at rest would carry twice the hydrostatic pressure. The pair term stays symmetric, so
+//! momentum is conserved pair by pair.
+//!
 //! Every pass is a gather over the particle's own neighbour list, parallel over fixed chunks of
 //! particles: no particle writes another's data, and each result depends only on the particle's
 //! neighbour list order, never on the number of threads.
@@ -35,10 +46,12 @@ pub(crate) struct Eqs {
     /// `support^2`.
     pub support2: f32,
     pub gravity: Vector,
+    /// Whether the AVX2 loops run.
+    pub simd: bool,
 }
 
 impl Eqs {
-    pub fn new(fp: &FluidParams, c_s: f32, gravity: Vector) -> Self {
+    pub fn new(fp: &FluidParams, c_s: f32, gravity: Vector, simd: bool) -> Self {
         let kernel = CubicSpline::new(fp.spacing);
         let (rep_k, rep_mean, clamp) = match fp.negative_pressure {
             NegativePressure::None => (0.0, false, false),
@@ -64,6 +77,7 @@ impl Eqs {
             eps_h2: 0.01 * fp.spacing * fp.spacing,
             support2: kernel.support() * kernel.support(),
             gravity,
+            simd,
         }
     }
 
@@ -109,7 +123,7 @@ pub(crate) fn density_pass(
     mean_dist: &mut [f32],
 ) {
     let w0 = eqs.kernel.w(0.0);
-    let simd = super::simd::avx2();
+    let simd = eqs.simd;
     let want_dist = eqs.repulsive() && eqs.rep_mean;
     let one = |i: usize| -> (f32, f32) {
         let (fl, bl) = lists.of(i);
@@ -260,7 +274,7 @@ fn force_on(
 ) -> Vector {
     let (fl, bl) = lists.of(i);
     #[cfg(target_arch = "x86_64")]
-    if super::simd::avx2() {
+    if eqs.simd {
         // SAFETY: AVX2 and FMA were detected; list indices are in bounds.
         let a = unsafe {
             super::simd::force_sums(
@@ -281,6 +295,7 @@ fn force_on(
     let xi = ri.pos();
     let vi = ri.vel();
     let rho_i = density[i];
+    let inv_rho_i = 1.0 / rho_i;
     let p_i = pressure[i];
     let kern = eqs.kernel;
     let rep = eqs.repulsive();
@@ -316,9 +331,9 @@ fn force_on(
         }
         acc_p += d * (cp * g);
         let vij = vi - rj.vel();
-        acc_v += d * (inv_rho_j * vij.dot(d) / (r2 + eqs.eps_h2) * g);
+        acc_v += d * ((inv_rho_i + inv_rho_j) * vij.dot(d) / (r2 + eqs.eps_h2) * g);
     }
-    let mut a = acc_p * (-0.5 * eqs.mass / rho_i) + acc_v * (eqs.visc * eqs.mass);
+    let mut a = acc_p * (-eqs.mass * inv_rho_i) + acc_v * (0.5 * eqs.visc * eqs.mass);
     // boundary samples (Akinci 2012)
     let p_term = p_i / (rho_i * rho_i);
     let mut bp = Vector::ZERO;
