@@ -60,6 +60,8 @@ pub struct BenchOptions {
     pub steps: u32,
     /// Simulated time before timing starts, s.
     pub warmup_s: f32,
+    /// Solver parameters (skin, CFL factor, ...).
+    pub solver: crate::params::SolverParams,
 }
 
 /// Peak resident set size of this process in bytes (Linux; 0 elsewhere).
@@ -80,7 +82,7 @@ pub fn run(opts: &BenchOptions) -> SphResult<BenchResult> {
     let scene = DamBreak {
         particles: opts.particles,
     };
-    let mut world = scene.build(FluidWorldBuilder::new())?;
+    let mut world = scene.build(FluidWorldBuilder::new().solver(opts.solver))?;
     let mut t = 0.0f32;
     while t < opts.warmup_s {
         let r = world.step_frame(opts.warmup_s - t)?;

@@ -59,6 +59,16 @@ impl FluidParticles {
         self.rows.len()
     }
 
+    /// Reserves room for `n` more particles, exactly (no doubling slack).
+    pub fn reserve_exact(&mut self, n: usize) {
+        self.rows.reserve_exact(n);
+        self.acc.reserve_exact(n);
+        self.density.reserve_exact(n);
+        self.pressure.reserve_exact(n);
+        self.id.reserve_exact(n);
+        self.index_of_id.reserve_exact(n);
+    }
+
     /// Appends a particle with a new id; returns the id.
     pub fn push(&mut self, pos: Vector, vel: Vector, rest_density: f32) -> u32 {
         let id = self.index_of_id.len() as u32;

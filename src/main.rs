@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 use sleepy_sph::bench::{self, BenchOptions};
 use sleepy_sph::scenes::DamBreak;
 use sleepy_sph::world::FluidWorldBuilder;
+use sleepy_sph::{SimdMode, SolverParams};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -45,6 +46,15 @@ enum Command {
         /// Print one JSON object as the last line.
         #[arg(long)]
         json: bool,
+        /// Verlet skin of the neighbour lists, as a fraction of the support radius.
+        #[arg(long, default_value_t = SolverParams::default().neighbor_skin)]
+        skin: f32,
+        /// Factor of the CFL time-step condition.
+        #[arg(long, default_value_t = SolverParams::default().cfl_factor)]
+        cfl: f32,
+        /// Use the portable scalar loops even where AVX2 is available.
+        #[arg(long)]
+        scalar: bool,
     },
 }
 
@@ -75,7 +85,22 @@ fn main() -> ExitCode {
             steps,
             warmup,
             json,
-        } => bench_cmd(scene, particles, steps, warmup, json),
+            skin,
+            cfl,
+            scalar,
+        } => {
+            let solver = SolverParams {
+                neighbor_skin: skin,
+                cfl_factor: cfl,
+                simd: if scalar {
+                    SimdMode::Scalar
+                } else {
+                    SimdMode::Auto
+                },
+                ..SolverParams::default()
+            };
+            bench_cmd(scene, particles, steps, warmup, json, solver)
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -144,7 +169,9 @@ fn bench_cmd(
     steps: u32,
     warmup: f32,
     json: bool,
+    solver: SolverParams,
 ) -> Result<(), Box<dyn std::error::Error>> {
+    solver.validate()?;
     if particles == 0 {
         return Err("--particles must be at least 1".into());
     }
@@ -156,6 +183,7 @@ fn bench_cmd(
         particles,
         steps,
         warmup_s: warmup,
+        solver,
     })?;
     let s = serde_json::to_string(&r)?;
     if json {

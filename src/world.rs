@@ -341,6 +341,7 @@ impl FluidWorld {
         }
         let first = self.particles.index_of_id.len() as u32;
         let rho0 = self.fluid.rest_density;
+        self.particles.reserve_exact(positions.len());
         for (p, v) in positions.iter().zip(vels) {
             self.particles.push(*p, v, rho0);
         }

@@ -54,10 +54,13 @@ impl NeighborLists {
                 let last = lists.idx.len();
                 lists.off.clear();
                 lists.idx.clear();
+                // room for one cell's candidates past the end, which the SIMD collector
+                // reserves before it compacts, so that the last particle never doubles the list
+                let slack = 512;
                 let want = if last == 0 {
-                    (end - begin) * ball
+                    (end - begin) * ball + slack
                 } else {
-                    last + last / 16 + 64
+                    last + last / 16 + slack
                 };
                 if lists.idx.capacity() < want {
                     lists.idx.reserve_exact(want);

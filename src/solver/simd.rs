@@ -189,24 +189,19 @@ mod x86 {
             }
         }
 
-        /// `(W(r), dW/dr)` for distances `r`.
+        /// `dW/dr` for distances `r`.
         #[inline(always)]
-        unsafe fn w_dw(&self, r: __m256) -> (__m256, __m256) {
+        unsafe fn dw(&self, r: __m256) -> __m256 {
             unsafe {
                 let q = _mm256_mul_ps(r, self.inv_h);
                 let a = _mm256_max_ps(_mm256_sub_ps(self.two, q), self.zero);
                 let b = _mm256_max_ps(_mm256_sub_ps(self.one, q), self.zero);
                 let a2 = _mm256_mul_ps(a, a);
                 let b2 = _mm256_mul_ps(b, b);
-                let w = _mm256_mul_ps(
-                    self.sigma,
-                    _mm256_fmsub_ps(_mm256_mul_ps(self.quarter, a2), a, _mm256_mul_ps(b2, b)),
-                );
-                let dw = _mm256_mul_ps(
+                _mm256_mul_ps(
                     self.sigma_inv_h,
                     _mm256_fmsub_ps(self.three, b2, _mm256_mul_ps(self.three_q, a2)),
-                );
-                (w, dw)
+                )
             }
         }
 
@@ -331,7 +326,7 @@ mod x86 {
                 let dz = _mm256_sub_ps(pz, z);
                 let r2 = _mm256_fmadd_ps(dx, dx, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dz, dz)));
                 let (r, inv_r) = r_and_inv(r2, k.tiny2);
-                let (w, dw) = k.w_dw(r);
+                let dw = k.dw(r);
                 let g = _mm256_mul_ps(dw, inv_r);
                 let mut cp = _mm256_fmadd_ps(pi, inv_rho, p_rho);
                 if rep {
@@ -349,7 +344,7 @@ mod x86 {
                         } else {
                             _mm256_set1_ps(eqs.inv_w_rest)
                         };
-                        let f = _mm256_mul_ps(w, inv_w);
+                        let f = _mm256_mul_ps(k.w(r), inv_w);
                         let f2 = _mm256_mul_ps(f, f);
                         let f4 = _mm256_mul_ps(f2, f2);
                         let abs_sum = _mm256_fmadd_ps(
@@ -401,11 +396,11 @@ mod x86 {
                 let dz = _mm256_sub_ps(pz, z);
                 let r2 = _mm256_fmadd_ps(dx, dx, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dz, dz)));
                 let (r, inv_r) = r_and_inv(r2, k.tiny2);
-                let (w, dw) = k.w_dw(r);
+                let dw = k.dw(r);
                 let g = _mm256_mul_ps(dw, inv_r);
                 let mut c = _mm256_mul_ps(psi, cpb);
                 if rep && pi_neg {
-                    let f = _mm256_mul_ps(w, inv_w_b);
+                    let f = _mm256_mul_ps(k.w(r), inv_w_b);
                     let f2 = _mm256_mul_ps(f, f);
                     c = _mm256_mul_ps(c, _mm256_mul_ps(f2, f2));
                 }
@@ -437,24 +432,77 @@ mod x86 {
     }
 
     impl Candidates {
-        fn fill(&mut self, rows: &[Row], grid: &crate::grid::UniformGrid, lo: Vector, hi: Vector) {
-            self.x.clear();
-            self.y.clear();
-            self.z.clear();
+        /// Gathers the rows of `grid` in the box `lo..hi`, transposed, eight at a time.
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn fill(
+            &mut self,
+            rows: &[Row],
+            grid: &crate::grid::UniformGrid,
+            lo: Vector,
+            hi: Vector,
+        ) {
+            let mut total = 0usize;
+            grid.for_each_span_in_box(lo, hi, |a, b| total += b - a);
+            let cap = total + 16;
+            for v in [&mut self.x, &mut self.y, &mut self.z] {
+                v.clear();
+                v.reserve(cap);
+            }
             self.idx.clear();
-            grid.for_each_span_in_box(lo, hi, |a, b| {
-                for (j, r) in rows[a..b].iter().enumerate() {
-                    self.x.push(r.0[0]);
-                    self.y.push(r.0[1]);
-                    self.z.push(r.0[2]);
-                    self.idx.push((a + j) as u32);
+            self.idx.reserve(cap);
+            let (px, py, pz, pi) = (
+                self.x.as_mut_ptr(),
+                self.y.as_mut_ptr(),
+                self.z.as_mut_ptr(),
+                self.idx.as_mut_ptr(),
+            );
+            let base = rows.as_ptr();
+            let len = rows.len();
+            let mut n = 0usize;
+            grid.for_each_span_in_box(lo, hi, |a, b| unsafe {
+                let mut j = a;
+                while j < b {
+                    // whole groups of eight rows load directly; the last one pads with FAR
+                    let ptr: [*const Row; 8] = if j + 8 <= len {
+                        std::array::from_fn(|l| base.add(j + l))
+                    } else {
+                        std::array::from_fn(|l| {
+                            if j + l < len {
+                                base.add(j + l)
+                            } else {
+                                &FAR as *const Row
+                            }
+                        })
+                    };
+                    let [x, y, z] = transpose_xyz(&ptr);
+                    _mm256_storeu_ps(px.add(n), x);
+                    _mm256_storeu_ps(py.add(n), y);
+                    _mm256_storeu_ps(pz.add(n), z);
+                    let ids = _mm256_add_epi32(
+                        _mm256_set1_epi32(j as i32),
+                        _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+                    );
+                    _mm256_storeu_si256(pi.add(n) as *mut __m256i, ids);
+                    let k = (b - j).min(8);
+                    n += k;
+                    j += k;
                 }
             });
-            while self.x.len() % 8 != 0 {
-                self.x.push(FAR.0[0]);
-                self.y.push(FAR.0[1]);
-                self.z.push(FAR.0[2]);
-                self.idx.push(u32::MAX);
+            // pad to a multiple of eight with FAR
+            let padded = n.div_ceil(8) * 8;
+            for k in n..padded {
+                unsafe {
+                    *px.add(k) = FAR.0[0];
+                    *py.add(k) = FAR.0[1];
+                    *pz.add(k) = FAR.0[2];
+                    *pi.add(k) = u32::MAX;
+                }
+            }
+            unsafe {
+                self.x.set_len(padded);
+                self.y.set_len(padded);
+                self.z.set_len(padded);
+                self.idx.set_len(padded);
             }
         }
 
@@ -463,30 +511,38 @@ mod x86 {
         #[target_feature(enable = "avx2,fma")]
         unsafe fn collect(&self, p: Vector, r2: f32, skip: u32, out: &mut Vec<u32>) {
             let first = out.len();
+            let n = self.x.len();
+            out.reserve(n + 8);
             unsafe {
                 let px = _mm256_set1_ps(p.x);
                 let py = _mm256_set1_ps(p.y);
                 let pz = _mm256_set1_ps(p.z);
                 let lim = _mm256_set1_ps(r2);
-                let n = self.x.len();
+                let (xs, ys, zs, is) = (
+                    self.x.as_ptr(),
+                    self.y.as_ptr(),
+                    self.z.as_ptr(),
+                    self.idx.as_ptr(),
+                );
+                let dst = out.as_mut_ptr();
+                let mut len = first;
                 let mut j = 0;
                 while j < n {
-                    let dx = _mm256_sub_ps(px, _mm256_loadu_ps(self.x.as_ptr().add(j)));
-                    let dy = _mm256_sub_ps(py, _mm256_loadu_ps(self.y.as_ptr().add(j)));
-                    let dz = _mm256_sub_ps(pz, _mm256_loadu_ps(self.z.as_ptr().add(j)));
+                    let dx = _mm256_sub_ps(px, _mm256_loadu_ps(xs.add(j)));
+                    let dy = _mm256_sub_ps(py, _mm256_loadu_ps(ys.add(j)));
+                    let dz = _mm256_sub_ps(pz, _mm256_loadu_ps(zs.add(j)));
                     let d2 =
                         _mm256_fmadd_ps(dx, dx, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dz, dz)));
                     let m = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(d2, lim)) as usize;
                     // branch-free compaction: move the selected lanes' indices to the front
-                    let ids = _mm256_loadu_si256(self.idx.as_ptr().add(j) as *const __m256i);
+                    let ids = _mm256_loadu_si256(is.add(j) as *const __m256i);
                     let perm = _mm256_loadu_si256(COMPACT[m].as_ptr() as *const __m256i);
                     let packed = _mm256_permutevar8x32_epi32(ids, perm);
-                    out.reserve(8);
-                    let len = out.len();
-                    _mm256_storeu_si256(out.as_mut_ptr().add(len) as *mut __m256i, packed);
-                    out.set_len(len + m.count_ones() as usize);
+                    _mm256_storeu_si256(dst.add(len) as *mut __m256i, packed);
+                    len += m.count_ones() as usize;
                     j += 8;
                 }
+                out.set_len(len);
             }
             if skip != u32::MAX
                 && let Some(k) = out[first..].iter().position(|&k| k == skip)
@@ -547,8 +603,10 @@ mod x86 {
                 let cell = grid.cell_index(p);
                 let (lo, hi) = grid.cell_box(p);
                 let (lo, hi) = (lo - Vector::splat(radius), hi + Vector::splat(radius));
-                fc.fill(rows, grid, lo, hi);
-                bc.fill(brows, bgrid, lo, hi);
+                unsafe {
+                    fc.fill(rows, grid, lo, hi);
+                    bc.fill(brows, bgrid, lo, hi);
+                }
                 while i < end {
                     let p = rows[i].pos();
                     if grid.cell_index(p) != cell {
