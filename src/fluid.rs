@@ -1,6 +1,7 @@
 //! Particle storage: structure of arrays, kept in cell order.
 
 use crate::math::Vector;
+use std::sync::atomic::{AtomicU8, Ordering};
 
 /// One particle's hot data, 32 bytes, so that a neighbour loop loads a neighbour with one
 /// aligned 256-bit load.
@@ -34,12 +35,67 @@ impl Row {
     }
 }
 
+/// The row of a removed particle: far from everything, zero mass terms, so a neighbour list that
+/// still names it gets exactly nothing from it.
+pub(crate) const DEAD_ROW: Row = Row([1.0e18, 1.0e18, 1.0e18, 0.0, 0.0, 0.0, 0.0, 0.0]);
+
 /// Marks an id whose particle was removed.
 pub(crate) const NO_INDEX: u32 = u32::MAX;
 
+/// State of a particle in the sleeping strategy (paper §4.1, Fig. 2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[repr(u8)]
+pub enum ParticleState {
+    /// Non-sleepy: neighbour search, density, pressure, forces and integration.
+    Awake = 0,
+    /// A neighbour of an Awake particle: neighbour search, density and pressure; it does not
+    /// move.
+    Intermediate = 1,
+    /// Costs nothing: keeps its position, density and pressure, zero velocity.
+    Asleep = 2,
+}
+
+/// Internal state value of a removed particle's slot.
+pub(crate) const DEAD: u8 = 3;
+
+/// `flags` bits.
+pub(crate) mod flag {
+    /// The particle has an entry (and a neighbour list) in the active set.
+    pub const LISTED: u8 = 1;
+    /// Marked Awake by this step's classification.
+    pub const MARK_AWAKE: u8 = 2;
+    /// Marked as a neighbour of an Awake particle by this step's classification.
+    pub const MARK_NEAR: u8 = 4;
+}
+
+/// Per-particle data of the sleeping criteria (empty when sleeping is off).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct SleepData {
+    /// Seconds an Awake particle has been slow (adaptive hysteresis).
+    pub timer: Vec<f32>,
+    /// Pressure when the particle stopped (adaptive).
+    pub p_ref: Vec<f32>,
+    /// Distance to the neighbours' mass centre when the particle stopped (adaptive).
+    pub d_ref: Vec<f32>,
+    /// Distance to the neighbours' mass centre, from the last density pass.
+    pub d: Vec<f32>,
+}
+
+impl SleepData {
+    fn push(&mut self) {
+        self.timer.push(0.0);
+        self.p_ref.push(0.0);
+        self.d_ref.push(0.0);
+        self.d.push(0.0);
+    }
+    fn is_on(&self) -> bool {
+        !self.d.is_empty() || !self.timer.is_empty()
+    }
+}
+
 /// The fluid particles, structure of arrays, sorted by grid cell. Index `i` is a particle's
 /// current place (it changes when the grid is rebuilt); `id[i]` its stable id.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Default)]
 pub(crate) struct FluidParticles {
     /// Position, velocity and the pressure terms neighbours read.
     pub rows: Vec<Row>,
@@ -50,6 +106,12 @@ pub(crate) struct FluidParticles {
     /// Mean distance to fluid neighbours (only kept when the repulsive force needs it).
     pub mean_dist: Vec<f32>,
     pub id: Vec<u32>,
+    /// [`ParticleState`] as `u8`, or [`DEAD`].
+    pub state: Vec<u8>,
+    /// [`flag`] bits, set concurrently by the classification.
+    pub flags: Vec<AtomicU8>,
+    /// Sleeping-criteria data (allocated when sleeping is on).
+    pub sleep: SleepData,
     /// `index_of_id[id]` is the particle's current index, or [`NO_INDEX`].
     pub index_of_id: Vec<u32>,
 }
@@ -59,6 +121,17 @@ impl FluidParticles {
         self.rows.len()
     }
 
+    /// Allocates the sleeping-criteria arrays.
+    pub fn enable_sleep_data(&mut self) {
+        if !self.sleep.is_on() {
+            let n = self.len();
+            self.sleep.timer = vec![0.0; n];
+            self.sleep.p_ref = vec![0.0; n];
+            self.sleep.d_ref = vec![0.0; n];
+            self.sleep.d = vec![0.0; n];
+        }
+    }
+
     /// Reserves room for `n` more particles, exactly (no doubling slack).
     pub fn reserve_exact(&mut self, n: usize) {
         self.rows.reserve_exact(n);
@@ -66,10 +139,12 @@ impl FluidParticles {
         self.density.reserve_exact(n);
         self.pressure.reserve_exact(n);
         self.id.reserve_exact(n);
+        self.state.reserve_exact(n);
+        self.flags.reserve_exact(n);
         self.index_of_id.reserve_exact(n);
     }
 
-    /// Appends a particle with a new id; returns the id.
+    /// Appends an Awake particle with a new id; returns the id.
     pub fn push(&mut self, pos: Vector, vel: Vector, rest_density: f32) -> u32 {
         let id = self.index_of_id.len() as u32;
         let mut row = Row::default();
@@ -77,69 +152,142 @@ impl FluidParticles {
         row.set_vel(vel);
         row.0[7] = 1.0 / rest_density;
         self.index_of_id.push(self.rows.len() as u32);
+        self.push_slot(
+            row,
+            Vector::ZERO,
+            rest_density,
+            0.0,
+            id,
+            ParticleState::Awake as u8,
+        );
+        id
+    }
+
+    /// Appends a copy of slot `i` (same id); the caller re-points `index_of_id`.
+    pub fn push_copy(&mut self, i: usize) {
+        let (row, acc, d, p, id, st) = (
+            self.rows[i],
+            self.acc[i],
+            self.density[i],
+            self.pressure[i],
+            self.id[i],
+            self.state[i],
+        );
+        let md = self.mean_dist.get(i).copied();
+        let sl = self.sleep.is_on().then(|| {
+            (
+                self.sleep.timer[i],
+                self.sleep.p_ref[i],
+                self.sleep.d_ref[i],
+                self.sleep.d[i],
+            )
+        });
+        self.push_slot(row, acc, d, p, id, st);
+        if let Some(m) = md {
+            *self.mean_dist.last_mut().unwrap() = m;
+        }
+        if let Some((t, pr, dr, dd)) = sl {
+            let k = self.len() - 1;
+            self.sleep.timer[k] = t;
+            self.sleep.p_ref[k] = pr;
+            self.sleep.d_ref[k] = dr;
+            self.sleep.d[k] = dd;
+        }
+    }
+
+    fn push_slot(&mut self, row: Row, acc: Vector, d: f32, p: f32, id: u32, st: u8) {
         self.rows.push(row);
-        self.acc.push(Vector::ZERO);
-        self.density.push(rest_density);
-        self.pressure.push(0.0);
+        self.acc.push(acc);
+        self.density.push(d);
+        self.pressure.push(p);
         if !self.mean_dist.is_empty() {
             self.mean_dist.push(0.0);
         }
         self.id.push(id);
-        id
+        self.state.push(st);
+        self.flags.push(AtomicU8::new(0));
+        if self.sleep.is_on() {
+            self.sleep.push();
+        }
     }
 
-    /// Reorders every per-particle array so that the particle at `order[k]` moves to `k`, in
-    /// place (cycle walking, one bit of scratch per particle), and updates `index_of_id`.
-    pub fn permute(&mut self, order: &[u32], visited: &mut Vec<u64>) {
-        let n = self.len();
-        debug_assert_eq!(order.len(), n);
+    /// Turns slot `i` into a tombstone: it stays in the arrays (and grids) until the next
+    /// compaction, far away and massless.
+    pub fn kill(&mut self, i: usize) {
+        self.rows[i] = DEAD_ROW;
+        self.state[i] = DEAD;
+        self.flags[i].store(0, Ordering::Relaxed);
+    }
+
+    /// Reorders the slots `start..start + order.len()` so that the slot at `start + order[k]`
+    /// moves to `start + k`, in place (cycle walking, one bit of scratch per slot), and updates
+    /// `index_of_id` for them (dead slots keep no id mapping).
+    pub fn permute_range(&mut self, start: usize, order: &[u32], visited: &mut Vec<u64>) {
+        let n = order.len();
         visited.clear();
         visited.resize(n.div_ceil(64), 0);
-        let keep_md = !self.mean_dist.is_empty();
-        for start in 0..n {
-            if visited[start / 64] >> (start % 64) & 1 == 1 {
+        for s in 0..n {
+            if visited[s / 64] >> (s % 64) & 1 == 1 {
                 continue;
             }
-            if order[start] as usize == start {
-                visited[start / 64] |= 1 << (start % 64);
+            visited[s / 64] |= 1 << (s % 64);
+            if order[s] as usize == s {
                 continue;
             }
-            let tmp = (
-                self.rows[start],
-                self.acc[start],
-                self.density[start],
-                self.pressure[start],
-                self.id[start],
-                if keep_md { self.mean_dist[start] } else { 0.0 },
-            );
-            let mut k = start;
-            loop {
-                visited[k / 64] |= 1 << (k % 64);
-                let src = order[k] as usize;
-                if src == start {
-                    self.rows[k] = tmp.0;
-                    self.acc[k] = tmp.1;
-                    self.density[k] = tmp.2;
-                    self.pressure[k] = tmp.3;
-                    self.id[k] = tmp.4;
-                    if keep_md {
-                        self.mean_dist[k] = tmp.5;
-                    }
-                    break;
-                }
-                self.rows[k] = self.rows[src];
-                self.acc[k] = self.acc[src];
-                self.density[k] = self.density[src];
-                self.pressure[k] = self.pressure[src];
-                self.id[k] = self.id[src];
-                if keep_md {
-                    self.mean_dist[k] = self.mean_dist[src];
-                }
+            // walk the cycle through s, shifting each slot's source into it
+            let mut k = s;
+            let mut src = order[k] as usize;
+            while src != s {
+                self.swap(start + k, start + src);
+                visited[src / 64] |= 1 << (src % 64);
                 k = src;
+                src = order[k] as usize;
             }
         }
-        for (i, &id) in self.id.iter().enumerate() {
-            self.index_of_id[id as usize] = i as u32;
+        for k in start..start + n {
+            if self.state[k] != DEAD {
+                self.index_of_id[self.id[k] as usize] = k as u32;
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn swap(&mut self, a: usize, b: usize) {
+        self.rows.swap(a, b);
+        self.acc.swap(a, b);
+        self.density.swap(a, b);
+        self.pressure.swap(a, b);
+        self.id.swap(a, b);
+        self.state.swap(a, b);
+        self.flags.swap(a, b);
+        if !self.mean_dist.is_empty() {
+            self.mean_dist.swap(a, b);
+        }
+        if self.sleep.is_on() {
+            self.sleep.timer.swap(a, b);
+            self.sleep.p_ref.swap(a, b);
+            self.sleep.d_ref.swap(a, b);
+            self.sleep.d.swap(a, b);
+        }
+    }
+
+    /// Drops every slot from `len` on.
+    pub fn truncate(&mut self, len: usize) {
+        self.rows.truncate(len);
+        self.acc.truncate(len);
+        self.density.truncate(len);
+        self.pressure.truncate(len);
+        self.id.truncate(len);
+        self.state.truncate(len);
+        self.flags.truncate(len);
+        if !self.mean_dist.is_empty() {
+            self.mean_dist.truncate(len);
+        }
+        if self.sleep.is_on() {
+            self.sleep.timer.truncate(len);
+            self.sleep.p_ref.truncate(len);
+            self.sleep.d_ref.truncate(len);
+            self.sleep.d.truncate(len);
         }
     }
 
@@ -147,11 +295,17 @@ impl FluidParticles {
     pub fn heap_bytes(&self) -> usize {
         self.rows.capacity() * 32
             + self.acc.capacity() * 12
+            + self.state.capacity()
+            + self.flags.capacity()
             + (self.density.capacity()
                 + self.pressure.capacity()
                 + self.mean_dist.capacity()
                 + self.id.capacity()
-                + self.index_of_id.capacity())
+                + self.index_of_id.capacity()
+                + self.sleep.timer.capacity()
+                + self.sleep.p_ref.capacity()
+                + self.sleep.d_ref.capacity()
+                + self.sleep.d.capacity())
                 * 4
     }
 }

@@ -250,6 +250,16 @@ impl UniformGrid {
         (lo, lo + Vector::splat(self.cell))
     }
 
+    /// The cell of this grid's lattice (not clamped to the grid) that holds `p`, with its box.
+    /// Consecutive points sharing it share their neighbour candidates.
+    #[inline(always)]
+    pub fn lattice_cell(&self, p: Vector) -> ([i32; 3], Vector, Vector) {
+        let f = (p - self.origin) * self.inv_cell;
+        let c = [f.x.floor() as i32, f.y.floor() as i32, f.z.floor() as i32];
+        let lo = self.origin + Vector::new(c[0] as f32, c[1] as f32, c[2] as f32) * self.cell;
+        (c, lo, lo + Vector::splat(self.cell))
+    }
+
     /// Linear index of the cell that holds `p`.
     #[inline(always)]
     pub fn cell_index(&self, p: Vector) -> u32 {

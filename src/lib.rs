@@ -26,8 +26,9 @@
 pub mod bench;
 pub mod boundary;
 pub mod error;
-pub(crate) mod fluid;
+pub mod fluid;
 pub mod grid;
+pub mod io;
 pub mod kernel;
 pub mod params;
 pub mod scenes;
@@ -41,9 +42,10 @@ pub mod math {
 }
 
 pub use error::{SphError, SphResult};
+pub use fluid::ParticleState;
 pub use params::{
-    FluidParams, NegativePressure, RepulsionReference, SimdMode, SolverParams, SpeedOfSound,
-    Viscosity,
+    AdaptiveSleep, FluidParams, NegativePressure, PaperSleep, RepulsionReference, SimdMode,
+    SleepMode, SolverParams, SpeedOfSound, Viscosity,
 };
 pub use stats::{DtLimit, FrameReport, StageTimes, StepStats};
 pub use world::{BoundaryHandle, BoundaryOptions, FluidWorld, FluidWorldBuilder, ParticleData};

@@ -4,7 +4,7 @@ use clap::{Parser, Subcommand};
 use sleepy_sph::bench::{self, BenchOptions};
 use sleepy_sph::scenes::DamBreak;
 use sleepy_sph::world::FluidWorldBuilder;
-use sleepy_sph::{SimdMode, SolverParams};
+use sleepy_sph::{SimdMode, SleepMode, SolverParams};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -32,8 +32,20 @@ enum Command {
     /// Benchmark the solver and print the figures.
     Bench {
         /// Scene to benchmark.
-        #[arg(long, default_value = "dam-break", value_parser = ["dam-break"])]
+        #[arg(long, default_value = "dam-break", value_parser = ["dam-break", "settled-pool", "corner-dam-break"])]
         scene: String,
+        /// Sleeping strategy.
+        #[arg(long, default_value = "off", value_parser = ["off", "paper", "adaptive"])]
+        sleep: String,
+        /// corner-dam-break: simulated seconds.
+        #[arg(long, default_value_t = 6.0)]
+        until: f64,
+        /// corner-dam-break: jitter of the initial positions, in spacings.
+        #[arg(long, default_value_t = 0.0)]
+        jitter: f32,
+        /// corner-dam-break: also write the full result (height maps) as JSON to this file.
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
         /// Approximate fluid particles.
         #[arg(long, default_value_t = 50_000)]
         particles: usize,
@@ -55,6 +67,13 @@ enum Command {
         /// Use the portable scalar loops even where AVX2 is available.
         #[arg(long)]
         scalar: bool,
+    },
+    /// Compare two corner-dam-break results: RMS of the free-surface height maps, in spacings.
+    Compare {
+        /// First result (JSON written by `bench --scene corner-dam-break --out`).
+        a: std::path::PathBuf,
+        /// Second result.
+        b: std::path::PathBuf,
     },
 }
 
@@ -79,8 +98,13 @@ fn main() -> ExitCode {
     });
     let result = match command {
         Command::Run { until, particles } => run(until, particles),
+        Command::Compare { a, b } => compare(&a, &b),
         Command::Bench {
             scene,
+            sleep,
+            until,
+            jitter,
+            out,
             particles,
             steps,
             warmup,
@@ -99,7 +123,16 @@ fn main() -> ExitCode {
                 },
                 ..SolverParams::default()
             };
-            bench_cmd(scene, particles, steps, warmup, json, solver)
+            let sleep = match sleep.as_str() {
+                "paper" => SleepMode::Paper(Default::default()),
+                "adaptive" => SleepMode::Adaptive(Default::default()),
+                _ => SleepMode::Off,
+            };
+            if scene == "corner-dam-break" {
+                corner_cmd(particles, sleep, solver, jitter, until, out)
+            } else {
+                bench_cmd(scene, particles, steps, warmup, json, solver, sleep)
+            }
         }
     };
     match result {
@@ -170,6 +203,7 @@ fn bench_cmd(
     warmup: f32,
     json: bool,
     solver: SolverParams,
+    sleep: SleepMode,
 ) -> Result<(), Box<dyn std::error::Error>> {
     solver.validate()?;
     if particles == 0 {
@@ -184,6 +218,7 @@ fn bench_cmd(
         steps,
         warmup_s: warmup,
         solver,
+        sleep,
     })?;
     let s = serde_json::to_string(&r)?;
     if json {
@@ -194,5 +229,65 @@ fn bench_cmd(
             println!("{k:28} {val}");
         }
     }
+    Ok(())
+}
+
+fn corner_cmd(
+    particles: usize,
+    sleep: SleepMode,
+    solver: SolverParams,
+    jitter: f32,
+    until: f64,
+    out: Option<std::path::PathBuf>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    solver.validate()?;
+    if particles == 0 {
+        return Err("--particles must be at least 1".into());
+    }
+    if !(until.is_finite() && until > 0.0) {
+        return Err(format!("--until must be positive, got {until}").into());
+    }
+    if !(jitter.is_finite() && jitter >= 0.0) {
+        return Err(format!("--jitter must be non-negative, got {jitter}").into());
+    }
+    let r = bench::run_corner(particles, sleep, solver, jitter, until, true)?;
+    let text = serde_json::to_string(&r)?;
+    if let Some(path) = out {
+        let tmp = path.with_extension("json.tmp");
+        std::fs::write(&tmp, &text).map_err(|e| format!("--out {}: {e}", path.display()))?;
+        std::fs::rename(&tmp, &path).map_err(|e| format!("--out {}: {e}", path.display()))?;
+    }
+    let summary = serde_json::json!({
+        "scene": "corner-dam-break",
+        "sleep": r.sleep,
+        "particles": r.particles,
+        "threads": r.threads,
+        "wall_s": r.wall_s,
+        "steps": r.steps,
+        "simulated_s": r.simulated_s,
+        "density_error_mean": r.density_error_mean,
+        "density_error_max": r.density_error_max,
+        "awake_fraction_mean": r.awake_fraction.iter().map(|a| a.1).sum::<f64>() / r.awake_fraction.len().max(1) as f64,
+        "active_fraction_mean": r.awake_fraction.iter().map(|a| a.2).sum::<f64>() / r.awake_fraction.len().max(1) as f64,
+    });
+    println!("{summary}");
+    Ok(())
+}
+
+fn compare(a: &std::path::Path, b: &std::path::Path) -> Result<(), Box<dyn std::error::Error>> {
+    let read = |p: &std::path::Path| -> Result<bench::CornerResult, Box<dyn std::error::Error>> {
+        let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+        Ok(serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?)
+    };
+    let (ra, rb) = (read(a)?, read(b)?);
+    let rows = bench::compare_height_maps(&ra, &rb);
+    let obj: Vec<_> = rows
+        .iter()
+        .map(|(t, rms)| serde_json::json!({"t": t, "height_rms_spacings": rms}))
+        .collect();
+    println!(
+        "{}",
+        serde_json::json!({"a": ra.sleep, "b": rb.sleep, "wall_a": ra.wall_s, "wall_b": rb.wall_s, "speedup_b_over_a": ra.wall_s / rb.wall_s, "rms": obj})
+    );
     Ok(())
 }

@@ -263,3 +263,120 @@ impl SolverParams {
         Ok(())
     }
 }
+
+/// Thresholds of the paper's sleeping criteria (eq 6), in scale-free units.
+///
+/// A particle is Awake if `e_i >= E` or `p_i >= P` or `d_i >= D`, with `e_i = m v_i^2 / 2`,
+/// `p_i` its pressure and `d_i` the distance from it to the mass centre of its fluid neighbours.
+/// The units: energies in `m g spacing` (so `E = 0.005` is the kinetic energy of a particle
+/// moving at `0.1 sqrt(g spacing)`), pressures in `rho0 g spacing` (the hydrostatic pressure one
+/// spacing deep), distances in spacings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PaperSleep {
+    /// `E`, in `m g spacing`.
+    pub energy: f32,
+    /// `P`, in `rho0 g spacing`.
+    pub pressure: f32,
+    /// `D`, in spacings.
+    pub surface_distance: f32,
+    /// An Awake particle whose own kinetic energy is at least this (in `m g spacing`) makes its
+    /// neighbours Awake (the flood fill, DESIGN §3).
+    pub flood_energy: f32,
+}
+
+impl Default for PaperSleep {
+    fn default() -> Self {
+        Self {
+            energy: 0.005,
+            pressure: 20.0,
+            surface_distance: 0.35,
+            flood_energy: 0.02,
+        }
+    }
+}
+
+/// Thresholds of the adaptive sleeping criteria, in scale-free units.
+///
+/// A particle is Awake if its speed is at least `wake_speed` (in `sqrt(g spacing)`), or, for a
+/// particle that is not Awake, its pressure has changed by at least `pressure_change` (in
+/// `rho0 g spacing`) since it stopped, or its distance to the mass centre of its neighbours (fluid
+/// and boundary samples, weighted by mass and `psi`) has grown by `surface_change` spacings since
+/// it stopped. An Awake particle falls asleep only after its speed has stayed below `sleep_speed`
+/// for `time_until_sleep` seconds (as Rapier's bodies). The free surface may sleep.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AdaptiveSleep {
+    /// Speed above which a particle is Awake, in `sqrt(g spacing)`.
+    pub wake_speed: f32,
+    /// Speed below which an Awake particle counts down to sleep, in `sqrt(g spacing)`.
+    pub sleep_speed: f32,
+    /// Change of pressure since stopping that wakes a particle, in `rho0 g spacing`.
+    pub pressure_change: f32,
+    /// Change of the distance to the neighbours' mass centre since stopping that wakes a
+    /// particle, in spacings.
+    pub surface_change: f32,
+    /// Seconds an Awake particle must stay slow before it falls asleep.
+    pub time_until_sleep: f32,
+    /// An Awake particle at least this fast (in `sqrt(g spacing)`) makes its neighbours Awake.
+    pub flood_speed: f32,
+}
+
+impl Default for AdaptiveSleep {
+    fn default() -> Self {
+        Self {
+            wake_speed: 0.1,
+            sleep_speed: 0.05,
+            pressure_change: 1.0,
+            surface_change: 0.15,
+            time_until_sleep: 0.2,
+            flood_speed: 0.2,
+        }
+    }
+}
+
+/// The sleeping strategy (Nie, Chen & Xiang 2014).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum SleepMode {
+    /// Every particle Awake: standard WCSPH, through the same code path.
+    #[default]
+    Off,
+    /// The paper's criteria (eq 6) and flood fill.
+    Paper(PaperSleep),
+    /// Our criteria: pressure change instead of absolute pressure, hysteresis, a surface that
+    /// may sleep.
+    Adaptive(AdaptiveSleep),
+}
+
+impl SleepMode {
+    /// Checks the thresholds; the error names the first bad one.
+    pub fn validate(&self) -> SphResult<()> {
+        match self {
+            SleepMode::Off => Ok(()),
+            SleepMode::Paper(p) => {
+                non_negative("sleep.paper.energy", p.energy)?;
+                non_negative("sleep.paper.pressure", p.pressure)?;
+                non_negative("sleep.paper.surface_distance", p.surface_distance)?;
+                non_negative("sleep.paper.flood_energy", p.flood_energy)
+            }
+            SleepMode::Adaptive(a) => {
+                non_negative("sleep.adaptive.wake_speed", a.wake_speed)?;
+                non_negative("sleep.adaptive.sleep_speed", a.sleep_speed)?;
+                if a.sleep_speed > a.wake_speed {
+                    return Err(SphError::invalid(
+                        "sleep.adaptive.sleep_speed",
+                        format!(
+                            "must not exceed wake_speed ({}), got {}",
+                            a.wake_speed, a.sleep_speed
+                        ),
+                    ));
+                }
+                non_negative("sleep.adaptive.pressure_change", a.pressure_change)?;
+                non_negative("sleep.adaptive.surface_change", a.surface_change)?;
+                non_negative("sleep.adaptive.time_until_sleep", a.time_until_sleep)?;
+                non_negative("sleep.adaptive.flood_speed", a.flood_speed)
+            }
+        }
+    }
+}

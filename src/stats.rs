@@ -44,6 +44,15 @@ pub struct StepStats {
     pub max_speed: f32,
     /// Largest acceleration in the step, m/s².
     pub max_acceleration: f32,
+    /// Awake particles in the step.
+    pub awake: usize,
+    /// Intermediate particles in the step.
+    pub intermediate: usize,
+    /// Asleep particles in the step.
+    pub asleep: usize,
+    /// Particles the step processed (density and pressure): Awake + Intermediate. The work
+    /// counter of the sleeping strategy.
+    pub processed: usize,
     /// Wall time per stage.
     pub times: StageTimes,
 }

@@ -2,14 +2,17 @@
 
 use crate::boundary::{BoundarySamples, box_tank_samples};
 use crate::error::{SphError, SphResult};
+use crate::fluid::{DEAD, ParticleState, flag};
 use crate::fluid::{FluidParticles, NO_INDEX, Row};
 use crate::grid::{GridScratch, UniformGrid};
 use crate::kernel::CubicSpline;
 use crate::math::{Pose, Vector};
+use crate::params::SleepMode;
 use crate::params::{
     FluidParams, NegativePressure, RepulsionReference, SolverParams, SpeedOfSound,
 };
-use crate::solver::neighbors::NeighborLists;
+use crate::solver::neighbors::{FluidGrid, NeighborLists};
+use crate::solver::sleep::{self, Counts};
 use crate::solver::timestep::time_step;
 use crate::solver::wcsph::{self, ChunkForces, Eqs};
 use crate::stats::{FrameReport, StageTimes, StepStats};
@@ -55,6 +58,8 @@ pub struct ParticleData {
     pub density: f32,
     /// Pressure in Pa (as of the last step).
     pub pressure: f32,
+    /// Sleeping state (always Awake with sleeping off).
+    pub state: ParticleState,
 }
 
 /// Builder of a [`FluidWorld`]; parameters are validated by [`FluidWorldBuilder::build`].
@@ -62,6 +67,7 @@ pub struct ParticleData {
 pub struct FluidWorldBuilder {
     fluid: FluidParams,
     solver: SolverParams,
+    sleep: SleepMode,
     gravity: Vector,
     pool: Option<Arc<rayon::ThreadPool>>,
 }
@@ -78,9 +84,16 @@ impl FluidWorldBuilder {
         Self {
             fluid: FluidParams::default(),
             solver: SolverParams::default(),
+            sleep: SleepMode::Off,
             gravity: Vector::new(0.0, -9.81, 0.0),
             pool: None,
         }
+    }
+
+    /// Sets the sleeping strategy (default [`SleepMode::Off`], standard WCSPH).
+    pub fn sleep(mut self, sleep: SleepMode) -> Self {
+        self.sleep = sleep;
+        self
     }
 
     /// Sets all fluid parameters.
@@ -131,6 +144,7 @@ impl FluidWorldBuilder {
     pub fn build(self) -> SphResult<FluidWorld> {
         self.fluid.validate()?;
         self.solver.validate()?;
+        self.sleep.validate()?;
         if !self.gravity.is_finite() {
             return Err(SphError::invalid(
                 "gravity",
@@ -141,9 +155,20 @@ impl FluidWorldBuilder {
             kernel: CubicSpline::new(self.fluid.spacing),
             fluid: self.fluid,
             solver: self.solver,
+            sleep: self.sleep,
             gravity: self.gravity,
             pool: self.pool,
             particles: FluidParticles::default(),
+            n_static: 0,
+            sgrid: UniformGrid::default(),
+            active: Vec::new(),
+            pending: Vec::new(),
+            newcomers: Vec::new(),
+            found: Vec::new(),
+            needs_compaction: true,
+            counts: Counts::default(),
+            last_dt: 0.0,
+            n_dead: 0,
             boundaries: Vec::new(),
             brows: Vec::new(),
             bgrid: UniformGrid::default(),
@@ -177,10 +202,31 @@ impl FluidWorldBuilder {
 pub struct FluidWorld {
     fluid: FluidParams,
     solver: SolverParams,
+    sleep: SleepMode,
     gravity: Vector,
     kernel: CubicSpline,
     pool: Option<Arc<rayon::ThreadPool>>,
     particles: FluidParticles,
+    /// Slots `0..n_static` are the resting part (not Awake at the last compaction), binned in
+    /// `sgrid` and never re-sorted until the next compaction; `n_static..` is the moving part,
+    /// binned in `grid` and re-sorted at every rebuild. With sleeping off everything is moving.
+    n_static: usize,
+    sgrid: UniformGrid,
+    /// Slots of the particles with neighbour lists (Awake and Intermediate ones, and some that
+    /// fell asleep since the last rebuild, which the passes skip); `lists` is indexed by
+    /// position in it.
+    active: Vec<u32>,
+    /// Ids that must join the active set at the next step (added particles, neighbours of
+    /// removed ones).
+    pending: Vec<u32>,
+    newcomers: Vec<u32>,
+    found: Vec<Vec<u32>>,
+    /// The next rebuild re-sorts everything (first step, particles added or removed).
+    needs_compaction: bool,
+    counts: Counts,
+    last_dt: f32,
+    /// Dead slots (removed particles, and slots left by particles that moved to the moving part).
+    n_dead: usize,
     boundaries: Vec<BoundaryObject>,
     brows: Vec<Row>,
     bgrid: UniformGrid,
@@ -253,7 +299,12 @@ impl FluidWorld {
 
     /// Number of fluid particles.
     pub fn num_particles(&self) -> usize {
-        self.particles.len()
+        self.particles.len() - self.n_dead
+    }
+
+    /// The sleeping strategy.
+    pub fn sleep_mode(&self) -> &SleepMode {
+        &self.sleep
     }
 
     /// Number of boundary samples of all boundary objects.
@@ -342,8 +393,12 @@ impl FluidWorld {
         let first = self.particles.index_of_id.len() as u32;
         let rho0 = self.fluid.rest_density;
         self.particles.reserve_exact(positions.len());
+        if self.sleep != SleepMode::Off {
+            self.particles.enable_sleep_data();
+        }
         for (p, v) in positions.iter().zip(vels) {
-            self.particles.push(*p, v, rho0);
+            let id = self.particles.push(*p, v, rho0);
+            self.pending.push(id);
         }
         self.lists_valid = false;
         Ok(first..first + positions.len() as u32)
@@ -408,8 +463,10 @@ impl FluidWorld {
     }
 
     /// Every particle, in the internal (cell) order.
-    pub fn particles(&self) -> impl ExactSizeIterator<Item = ParticleData> + '_ {
-        (0..self.particles.len()).map(|i| self.data_at(i))
+    pub fn particles(&self) -> impl Iterator<Item = ParticleData> + '_ {
+        (0..self.particles.len())
+            .filter(|&i| self.particles.state[i] != DEAD)
+            .map(|i| self.data_at(i))
     }
 
     fn data_at(&self, i: usize) -> ParticleData {
@@ -420,7 +477,77 @@ impl FluidWorld {
             velocity: p.rows[i].vel(),
             density: p.density[i],
             pressure: p.pressure[i],
+            state: match p.state[i] {
+                0 => ParticleState::Awake,
+                1 => ParticleState::Intermediate,
+                _ => ParticleState::Asleep,
+            },
         }
+    }
+
+    /// Number of particles in each state after the last step: `(awake, intermediate, asleep)`.
+    pub fn state_counts(&self) -> (usize, usize, usize) {
+        let n = self.num_particles();
+        if self.steps == 0 {
+            return (n, 0, 0);
+        }
+        let (a, i) = (self.counts.awake, self.counts.intermediate);
+        (a, i, n.saturating_sub(a + i))
+    }
+
+    /// Removes particles (a drain or sink). Their sleeping neighbours are re-evaluated at the
+    /// next step, so fluid that loses its support wakes and falls instead of hanging in the air.
+    /// Unknown ids are an error and nothing is removed.
+    pub fn remove_particles(&mut self, ids: &[u32]) -> SphResult<()> {
+        let mut slots = Vec::with_capacity(ids.len());
+        for &id in ids {
+            slots.push(self.index(id)?);
+        }
+        let r2 = {
+            let r = self.search_radius();
+            r * r
+        };
+        for &i in &slots {
+            if self.particles.state[i] == DEAD {
+                continue;
+            }
+            // wake the neighbours: they may have lost their support
+            if self.sleep != SleepMode::Off {
+                let x = self.particles.rows[i].pos();
+                let mut near = Vec::new();
+                let mut visit = |g: &UniformGrid, off: usize, rows: &[Row]| {
+                    g.for_each_span(
+                        x,
+                        self.kernel.support() * (1.0 + self.solver.neighbor_skin),
+                        |a, b| {
+                            for (k, r) in rows[a + off..b + off].iter().enumerate() {
+                                if (r.pos() - x).length_squared() < r2 {
+                                    near.push(a + off + k);
+                                }
+                            }
+                        },
+                    );
+                };
+                if self.lists_valid {
+                    visit(&self.sgrid, 0, &self.particles.rows);
+                    visit(&self.grid, self.n_static, &self.particles.rows);
+                }
+                for j in near {
+                    let st = self.particles.state[j];
+                    if st == ParticleState::Asleep as u8 {
+                        self.particles.state[j] = ParticleState::Intermediate as u8;
+                        self.pending.push(self.particles.id[j]);
+                    }
+                }
+            }
+            let id = self.particles.id[i];
+            self.particles.kill(i);
+            self.particles.index_of_id[id as usize] = NO_INDEX;
+            self.n_dead += 1;
+        }
+        self.needs_compaction = true;
+        self.lists_valid = false;
+        Ok(())
     }
 
     /// The particle with this id, if it exists.
@@ -455,13 +582,16 @@ impl FluidWorld {
     /// Mean and max of `max(0, rho / rho0 - 1)` over the fluid particles (compression only).
     pub fn density_error(&self) -> (f32, f32) {
         let rho0 = self.fluid.rest_density;
-        let n = self.particles.len();
+        let n = self.num_particles();
         if n == 0 {
             return (0.0, 0.0);
         }
         let mut sum = 0.0f64;
         let mut max = 0.0f32;
-        for &rho in &self.particles.density {
+        for (k, &rho) in self.particles.density.iter().enumerate() {
+            if self.particles.state[k] == DEAD {
+                continue;
+            }
             let e = (rho / rho0 - 1.0).max(0.0);
             sum += e as f64;
             max = max.max(e);
@@ -472,15 +602,20 @@ impl FluidWorld {
     /// Mean number of neighbours (fluid and boundary, closer than the support radius, self
     /// excluded) over the fluid particles, from the current neighbour lists.
     pub fn mean_neighbor_count(&self) -> f32 {
-        let n = self.particles.len();
-        if n == 0 || !self.lists_valid {
+        if self.active.is_empty() || !self.lists_valid {
             return 0.0;
         }
         let s2 = self.kernel.support() * self.kernel.support();
         let rows = &self.particles.rows;
         let mut total = 0usize;
-        for i in 0..n {
-            let (fl, bl) = self.lists.of(i);
+        let mut n = 0usize;
+        for (k, &i) in self.active.iter().enumerate() {
+            let i = i as usize;
+            if self.particles.state[i] > ParticleState::Intermediate as u8 {
+                continue;
+            }
+            n += 1;
+            let (fl, bl) = self.lists.of(k);
             let p = rows[i].pos();
             total += fl
                 .iter()
@@ -491,7 +626,7 @@ impl FluidWorld {
                 .filter(|&&b| (p - self.brows[b as usize].pos()).length_squared() < s2)
                 .count();
         }
-        total as f32 / n as f32
+        total as f32 / n.max(1) as f32
     }
 
     /// Bytes held by the world's particle, boundary, grid and neighbour arrays.
@@ -642,28 +777,171 @@ impl FluidWorld {
         self.kernel.support() * (1.0 + self.solver.neighbor_skin)
     }
 
-    fn rebuild_neighbors(&mut self) {
+    fn simd(&self) -> bool {
+        crate::solver::use_simd(self.solver.simd)
+    }
+
+    /// Re-sorts the moving part (or, at a compaction, everything), rebuilds the active set from
+    /// its live members and the pending ids, and rebuilds every neighbour list.
+    fn rebuild_all(&mut self) {
         let radius = self.search_radius();
-        let rows = &self.particles.rows;
-        self.grid.build(
-            rows.len(),
-            |i| rows[i].pos(),
-            radius,
-            &mut self.grid_scratch,
-            &mut self.order,
-        );
-        self.particles.permute(&self.order, &mut self.visited);
+        let sleeping = self.sleep != SleepMode::Off;
+        // the next active set, by id (slots change below)
+        let mut next_ids = std::mem::take(&mut self.newcomers);
+        next_ids.clear();
+        {
+            let p = &self.particles;
+            for &i in &self.active {
+                let i = i as usize;
+                p.flags[i].fetch_and(!flag::LISTED, std::sync::atomic::Ordering::Relaxed);
+                if p.state[i] <= ParticleState::Intermediate as u8 {
+                    next_ids.push(p.id[i]);
+                }
+            }
+        }
+        next_ids.append(&mut self.pending);
+        let n = self.particles.len();
+        let compact = self.needs_compaction || self.n_dead > n / 16 + 256 || {
+            // stopped particles left in the moving part make its sort cost more than the
+            // awake set; fold them into the resting part
+            let st = &self.particles.state[self.n_static..];
+            let awake = st
+                .iter()
+                .filter(|&&s| s == ParticleState::Awake as u8)
+                .count();
+            let dead_or_stopped = st.len() - awake;
+            sleeping && dead_or_stopped > awake + n / 32 + 256
+        };
+        if compact {
+            let p = &self.particles;
+            let (mut resting, mut moving, mut dead) = (Vec::new(), Vec::new(), Vec::new());
+            for i in 0..n {
+                match p.state[i] {
+                    DEAD => dead.push(i as u32),
+                    s if sleeping && s != ParticleState::Awake as u8 => resting.push(i as u32),
+                    _ => moving.push(i as u32),
+                }
+            }
+            let mut full = Vec::with_capacity(n);
+            let rows = &p.rows;
+            self.sgrid.build(
+                resting.len(),
+                |k| rows[resting[k] as usize].pos(),
+                radius,
+                &mut self.grid_scratch,
+                &mut self.order,
+            );
+            full.extend(self.order.iter().map(|&k| resting[k as usize]));
+            self.grid.build(
+                moving.len(),
+                |k| rows[moving[k] as usize].pos(),
+                radius,
+                &mut self.grid_scratch,
+                &mut self.order,
+            );
+            full.extend(self.order.iter().map(|&k| moving[k as usize]));
+            full.extend_from_slice(&dead);
+            let live = n - dead.len();
+            self.particles.permute_range(0, &full, &mut self.visited);
+            self.particles.truncate(live);
+            self.n_static = resting.len();
+            self.n_dead = 0;
+            self.needs_compaction = false;
+        } else {
+            // Awake particles still in the resting part move to the moving part; their old
+            // slots become dead
+            if self.n_static > 0 {
+                for k in 0..self.active.len() {
+                    let i = self.active[k] as usize;
+                    if i < self.n_static && self.particles.state[i] == ParticleState::Awake as u8 {
+                        self.particles.push_copy(i);
+                        let new = self.particles.len() - 1;
+                        let id = self.particles.id[i];
+                        self.particles.index_of_id[id as usize] = new as u32;
+                        self.particles.kill(i);
+                        self.n_dead += 1;
+                    }
+                }
+            }
+            let ns = self.n_static;
+            let rows = &self.particles.rows;
+            self.grid.build(
+                rows.len() - ns,
+                |k| rows[ns + k].pos(),
+                radius,
+                &mut self.grid_scratch,
+                &mut self.order,
+            );
+            self.particles
+                .permute_range(ns, &self.order, &mut self.visited);
+        }
+        // the active set, in slot order
+        self.active.clear();
+        for &id in &next_ids {
+            let i = self.particles.index_of_id[id as usize];
+            if i == NO_INDEX {
+                continue;
+            }
+            let f = self.particles.flags[i as usize]
+                .fetch_or(flag::LISTED, std::sync::atomic::Ordering::Relaxed);
+            if f & flag::LISTED == 0 {
+                self.active.push(i);
+            }
+        }
+        self.active.sort_unstable();
+        self.newcomers = next_ids;
+        self.build_lists(0, 0.0);
+        let st = &self.particles.state;
+        let awake = self
+            .active
+            .iter()
+            .filter(|&&i| st[i as usize] == ParticleState::Awake as u8)
+            .count();
+        let intermediate = self
+            .active
+            .iter()
+            .filter(|&&i| st[i as usize] == ParticleState::Intermediate as u8)
+            .count();
+        self.counts = Counts {
+            awake,
+            intermediate,
+        };
+        self.lists_valid = true;
+        self.drift = 0.0;
+    }
+
+    /// Builds the neighbour lists of `active[from..]`; points may have moved `margin` since
+    /// they were binned.
+    fn build_lists(&mut self, from: usize, margin: f32) {
+        let radius = self.search_radius();
+        let simd = self.simd();
+        let grids = [
+            FluidGrid {
+                grid: &self.sgrid,
+                offset: 0,
+            },
+            FluidGrid {
+                grid: &self.grid,
+                offset: self.n_static,
+            },
+        ];
+        let grids = if self.n_static > 0 {
+            &grids[..]
+        } else {
+            &grids[1..]
+        };
         self.lists.build(
+            &self.active,
+            from,
             &self.particles.rows,
-            &self.grid,
+            grids,
             &self.brows,
             &self.bgrid,
             radius,
+            margin,
             self.fluid.spacing,
-            crate::solver::use_simd(self.solver.simd),
+            simd,
         );
-        self.lists_valid = true;
-        self.drift = 0.0;
     }
 
     fn eqs(&self, c_s: f32) -> Eqs {
@@ -692,30 +970,80 @@ impl FluidWorld {
         if needs_md && self.particles.mean_dist.len() != self.particles.len() {
             self.particles.mean_dist.resize(self.particles.len(), 0.0);
         }
+        let sleeping = self.sleep != SleepMode::Off;
+        if sleeping {
+            self.particles.enable_sleep_data();
+        }
+        // classification (from the last step's values), before any re-sorting
+        if sleeping && self.lists_valid && self.steps > 0 {
+            let g = self.gravity.length().max(1e-3);
+            let scales = sleep::Scales {
+                g,
+                spacing: self.fluid.spacing,
+                rho0: self.fluid.rest_density,
+                support2: self.kernel.support() * self.kernel.support(),
+            };
+            self.counts = sleep::classify(
+                &mut self.particles,
+                &self.lists,
+                &self.active,
+                &self.sleep,
+                scales,
+                self.last_dt,
+                &mut self.newcomers,
+                &mut self.found,
+            );
+            if !self.newcomers.is_empty() {
+                let from = self.active.len();
+                for &i in &self.newcomers {
+                    self.particles.flags[i as usize]
+                        .fetch_or(flag::LISTED, std::sync::atomic::Ordering::Relaxed);
+                }
+                self.active.extend_from_slice(&self.newcomers);
+                self.build_lists(from, self.drift);
+            }
+        }
         let skin = self.search_radius() - self.kernel.support();
         let rebuilt = !self.lists_valid || 2.0 * self.drift >= skin;
         if rebuilt {
-            self.rebuild_neighbors();
+            self.rebuild_all();
+        }
+        if needs_md && self.particles.mean_dist.len() != self.particles.len() {
+            self.particles.mean_dist.resize(self.particles.len(), 0.0);
         }
         let t1 = Instant::now();
         let eqs = self.eqs(c_s);
+        let centroid = match self.sleep {
+            SleepMode::Off => wcsph::Centroid::None,
+            SleepMode::Paper(_) => wcsph::Centroid::Fluid,
+            SleepMode::Adaptive(_) => wcsph::Centroid::WithBoundary,
+        };
         let p = &mut self.particles;
         wcsph::density_pass(
             &eqs,
             &p.rows,
             &self.brows,
             &self.lists,
-            &mut p.density,
-            &mut p.pressure,
-            &mut p.mean_dist,
+            &self.active,
+            &p.state,
+            centroid,
+            wcsph::DensityOut {
+                density: &mut p.density,
+                pressure: &mut p.pressure,
+                mean_dist: &mut p.mean_dist,
+                centroid_dist: &mut p.sleep.d,
+                centroid_ref: &mut p.sleep.d_ref,
+            },
         );
-        wcsph::pack_pass(&mut p.rows, &p.density, &p.pressure);
+        wcsph::pack_pass(&mut p.rows, &p.density, &p.pressure, &self.active, &p.state);
         let t2 = Instant::now();
         wcsph::force_pass(
             &eqs,
             &p.rows,
             &self.brows,
             &self.lists,
+            &self.active,
+            &p.state,
             &p.density,
             &p.pressure,
             &p.mean_dist,
@@ -742,13 +1070,14 @@ impl FluidWorld {
             max_dt,
         );
         let p = &mut self.particles;
-        let v_max = wcsph::integrate_pass(&mut p.rows, &p.acc, dt);
+        let v_max = wcsph::integrate_pass(&mut p.rows, &p.acc, &self.active, &p.state, dt);
         if !v_max.is_finite() {
             // only reachable through overflow of finite values
-            let i = p
-                .rows
+            let i = self
+                .active
                 .iter()
-                .position(|r| !(r.pos().is_finite() && r.vel().is_finite()))
+                .map(|&i| i as usize)
+                .find(|&i| !(p.rows[i].pos().is_finite() && p.rows[i].vel().is_finite()))
                 .unwrap_or(0);
             return Err(SphError::NonFinite {
                 id: p.id[i],
@@ -759,8 +1088,10 @@ impl FluidWorld {
         }
         self.v_max = v_max;
         self.drift += v_max * dt;
+        self.last_dt = dt;
         self.time += dt as f64;
         self.steps += 1;
+        let (awake, intermediate, asleep) = self.state_counts();
         let t4 = Instant::now();
         Ok(StepStats {
             dt,
@@ -768,6 +1099,10 @@ impl FluidWorld {
             rebuilt_neighbors: rebuilt,
             max_speed: v_max,
             max_acceleration: a_max,
+            awake,
+            intermediate,
+            asleep,
+            processed: awake + intermediate,
             times: StageTimes {
                 neighbors: (t1 - t0).as_secs_f64(),
                 density: (t2 - t1).as_secs_f64(),
@@ -790,8 +1125,12 @@ impl FluidWorld {
                 continue;
             }
             let begin = c * crate::solver::neighbors::CHUNK;
-            let end = (begin + crate::solver::neighbors::CHUNK).min(p.len());
-            for i in begin..end {
+            let end = (begin + crate::solver::neighbors::CHUNK).min(self.active.len());
+            for &i in &self.active[begin..end] {
+                let i = i as usize;
+                if p.state[i] != ParticleState::Awake as u8 {
+                    continue;
+                }
                 let id = p.id[i];
                 if !(p.rows[i].pos().is_finite() && p.rows[i].vel().is_finite()) {
                     if own.is_none_or(|(b, _)| id < b) {

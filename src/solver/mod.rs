@@ -2,6 +2,7 @@
 
 pub(crate) mod neighbors;
 pub(crate) mod simd;
+pub(crate) mod sleep;
 pub(crate) mod timestep;
 pub(crate) mod wcsph;
 

@@ -2,6 +2,7 @@
 
 use crate::fluid::Row;
 use crate::grid::UniformGrid;
+use crate::math::Vector;
 use rayon::prelude::*;
 
 /// Particles per chunk: the unit of parallel work. Fixed, so that results do not depend on the
@@ -22,33 +23,62 @@ pub(crate) struct NeighborLists {
     pub chunks: Vec<ChunkLists>,
 }
 
+/// Where the fluid rows a neighbour search reads are binned: a grid over the slots
+/// `offset..offset + grid.len()` of the fluid rows.
+#[derive(Clone, Copy)]
+pub(crate) struct FluidGrid<'a> {
+    pub grid: &'a UniformGrid,
+    pub offset: usize,
+}
+
+/// The grid a slot is binned in (the last one whose offset is at most the slot), and the cell
+/// of that grid's lattice that holds `p`, with its box.
+#[inline(always)]
+pub(crate) fn query_cell(
+    grids: &[FluidGrid],
+    slot: usize,
+    p: Vector,
+) -> ([i32; 3], Vector, Vector) {
+    let g = grids
+        .iter()
+        .rev()
+        .find(|g| g.offset <= slot)
+        .unwrap_or(&grids[0]);
+    g.grid.lattice_cell(p)
+}
+
 impl NeighborLists {
-    /// Builds the lists of all `rows` (sorted in `grid`'s order) against themselves and against
-    /// `brows` (sorted in `bgrid`'s order), with search radius `radius`. Self is excluded.
+    /// Builds the lists of the particles `active[from..]` (slots into `rows`, whose positions
+    /// are binned in `grids`), against the fluid and against `brows` (binned in `bgrid`), with
+    /// search radius `radius`. Points may have moved up to `margin` since they were binned. Lists
+    /// of `active[..from]` in whole chunks before `from` are kept. Self is excluded.
     #[allow(clippy::too_many_arguments)]
     pub fn build(
         &mut self,
+        active: &[u32],
+        from: usize,
         rows: &[Row],
-        grid: &UniformGrid,
+        grids: &[FluidGrid],
         brows: &[Row],
         bgrid: &UniformGrid,
         radius: f32,
+        margin: f32,
         spacing: f32,
         simd: bool,
     ) {
-        let n = rows.len();
+        let n = active.len();
         let nchunks = n.div_ceil(CHUNK);
+        let first = from / CHUNK;
         self.chunks.resize_with(nchunks, Default::default);
         let r2 = radius * radius;
-
         // first build of a chunk: reserve for a full ball of neighbours at rest spacing, so the
         // lists do not grow by doubling (which would double the peak memory)
         let ball = (4.0 / 3.0 * std::f32::consts::PI * (radius / spacing).powi(3)) as usize;
-        self.chunks
+        self.chunks[first..]
             .par_iter_mut()
             .enumerate()
             .for_each(|(c, lists)| {
-                let begin = c * CHUNK;
+                let begin = (first + c) * CHUNK;
                 let end = (begin + CHUNK).min(n);
                 // keep the capacity close to the last size: lists are the largest array
                 let last = lists.idx.len();
@@ -66,26 +96,33 @@ impl NeighborLists {
                     lists.idx.reserve_exact(want);
                 }
                 lists.off.push(0);
+                let ids = &active[begin..end];
                 #[cfg(target_arch = "x86_64")]
                 if simd {
                     // SAFETY: AVX2 and FMA were detected.
                     unsafe {
                         super::simd::build_lists(
-                            rows, grid, brows, bgrid, radius, begin, end, lists,
+                            ids, rows, grids, brows, bgrid, radius, margin, lists,
                         )
                     };
                 }
-                for i in begin..if simd { begin } else { end } {
+                let scalar_ids = if simd { &ids[..0] } else { ids };
+                for &i in scalar_ids {
+                    let i = i as usize;
                     let p = rows[i].pos();
-                    let _ = simd;
-                    grid.for_each_span(p, radius, |a, b| {
-                        for (j, r) in rows[a..b].iter().enumerate() {
-                            let d = p - r.pos();
-                            if d.length_squared() < r2 && a + j != i {
-                                lists.idx.push((a + j) as u32);
-                            }
-                        }
-                    });
+                    let reach = radius + margin;
+                    for g in grids {
+                        g.grid
+                            .for_each_span(p, reach.min(2.0 * g.grid.cell_size()), |a, b| {
+                                for (j, r) in rows[g.offset + a..g.offset + b].iter().enumerate() {
+                                    let d = p - r.pos();
+                                    let j = g.offset + a + j;
+                                    if d.length_squared() < r2 && j != i {
+                                        lists.idx.push(j as u32);
+                                    }
+                                }
+                            });
+                    }
                     lists.off.push(lists.idx.len() as u32);
                     bgrid.for_each_span(p, radius, |a, b| {
                         for (j, r) in brows[a..b].iter().enumerate() {
@@ -97,15 +134,15 @@ impl NeighborLists {
                     });
                     lists.off.push(lists.idx.len() as u32);
                 }
-                if lists.idx.capacity() > lists.idx.len() + lists.idx.len() / 4 + 256 {
+                if lists.idx.capacity() > lists.idx.len() + lists.idx.len() / 4 + 1024 {
                     lists
                         .idx
-                        .shrink_to(lists.idx.len() + lists.idx.len() / 16 + 64);
+                        .shrink_to(lists.idx.len() + lists.idx.len() / 16 + 512);
                 }
             });
     }
 
-    /// Fluid and boundary neighbour lists of particle `i`.
+    /// Fluid and boundary neighbour lists of the active entry at position `i`.
     #[inline(always)]
     pub fn of(&self, i: usize) -> (&[u32], &[u32]) {
         let c = &self.chunks[i / CHUNK];

@@ -234,8 +234,8 @@ mod x86 {
         fl: &[u32],
         bl: &[u32],
         p: Vector,
-        want_dist: bool,
-    ) -> (f32, f32, f32, u32) {
+        want_extra: bool,
+    ) -> super::super::wcsph::DensitySums {
         unsafe {
             let k = K::new(eqs);
             let px = _mm256_set1_ps(p.x);
@@ -244,6 +244,7 @@ mod x86 {
             let s2 = _mm256_set1_ps(eqs.support2);
             let mut wf = _mm256_setzero_ps();
             let mut sr = _mm256_setzero_ps();
+            let (mut cx, mut cy, mut cz) = (k.zero, k.zero, k.zero);
             let mut cnt = 0u32;
             for group in fl.chunks(8) {
                 let ptr = row_ptrs(rows.as_ptr(), group);
@@ -254,13 +255,17 @@ mod x86 {
                 let r2 = _mm256_fmadd_ps(dx, dx, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dz, dz)));
                 let (r, _) = r_and_inv(r2, k.tiny2);
                 wf = _mm256_add_ps(wf, k.w(r));
-                if want_dist {
+                if want_extra {
                     let inside = _mm256_cmp_ps::<_CMP_LT_OQ>(r2, s2);
                     sr = _mm256_add_ps(sr, _mm256_and_ps(inside, r));
+                    cx = _mm256_add_ps(cx, _mm256_and_ps(inside, dx));
+                    cy = _mm256_add_ps(cy, _mm256_and_ps(inside, dy));
+                    cz = _mm256_add_ps(cz, _mm256_and_ps(inside, dz));
                     cnt += _mm256_movemask_ps(inside).count_ones();
                 }
             }
             let mut wb = _mm256_setzero_ps();
+            let (mut bx, mut by, mut bz, mut bpsi) = (k.zero, k.zero, k.zero, k.zero);
             for group in bl.chunks(8) {
                 let ptr = row_ptrs(brows.as_ptr(), group);
                 let [x, y, z, psi, ..] = transpose8(&ptr);
@@ -270,8 +275,23 @@ mod x86 {
                 let r2 = _mm256_fmadd_ps(dx, dx, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dz, dz)));
                 let (r, _) = r_and_inv(r2, k.tiny2);
                 wb = _mm256_fmadd_ps(psi, k.w(r), wb);
+                if want_extra {
+                    let w = _mm256_and_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(r2, s2), psi);
+                    bx = _mm256_fmadd_ps(w, dx, bx);
+                    by = _mm256_fmadd_ps(w, dy, by);
+                    bz = _mm256_fmadd_ps(w, dz, bz);
+                    bpsi = _mm256_add_ps(bpsi, w);
+                }
             }
-            (hsum(wf), hsum(wb), hsum(sr), cnt)
+            super::super::wcsph::DensitySums {
+                wf: hsum(wf),
+                wb: hsum(wb),
+                sum_r: hsum(sr),
+                count: cnt,
+                cf: Vector::new(hsum(cx), hsum(cy), hsum(cz)),
+                cb: Vector::new(hsum(bx), hsum(by), hsum(bz)),
+                psi: hsum(bpsi),
+            }
         }
     }
 
@@ -441,8 +461,23 @@ mod x86 {
             lo: Vector,
             hi: Vector,
         ) {
+            let g = [super::super::neighbors::FluidGrid { grid, offset: 0 }];
+            unsafe { self.fill_from(rows, &g, lo, hi) }
+        }
+
+        /// Gathers the rows binned in `grids` in the box `lo..hi`, transposed, eight at a time.
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn fill_from(
+            &mut self,
+            rows: &[Row],
+            grids: &[super::super::neighbors::FluidGrid],
+            lo: Vector,
+            hi: Vector,
+        ) {
             let mut total = 0usize;
-            grid.for_each_span_in_box(lo, hi, |a, b| total += b - a);
+            for g in grids {
+                g.grid.for_each_span_in_box(lo, hi, |a, b| total += b - a);
+            }
             let cap = total + 16;
             for v in [&mut self.x, &mut self.y, &mut self.z] {
                 v.clear();
@@ -459,35 +494,39 @@ mod x86 {
             let base = rows.as_ptr();
             let len = rows.len();
             let mut n = 0usize;
-            grid.for_each_span_in_box(lo, hi, |a, b| unsafe {
-                let mut j = a;
-                while j < b {
-                    // whole groups of eight rows load directly; the last one pads with FAR
-                    let ptr: [*const Row; 8] = if j + 8 <= len {
-                        std::array::from_fn(|l| base.add(j + l))
-                    } else {
-                        std::array::from_fn(|l| {
-                            if j + l < len {
-                                base.add(j + l)
-                            } else {
-                                &FAR as *const Row
-                            }
-                        })
-                    };
-                    let [x, y, z] = transpose_xyz(&ptr);
-                    _mm256_storeu_ps(px.add(n), x);
-                    _mm256_storeu_ps(py.add(n), y);
-                    _mm256_storeu_ps(pz.add(n), z);
-                    let ids = _mm256_add_epi32(
-                        _mm256_set1_epi32(j as i32),
-                        _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
-                    );
-                    _mm256_storeu_si256(pi.add(n) as *mut __m256i, ids);
-                    let k = (b - j).min(8);
-                    n += k;
-                    j += k;
-                }
-            });
+            for g in grids {
+                let off = g.offset;
+                g.grid.for_each_span_in_box(lo, hi, |a, b| unsafe {
+                    let (a, b) = (a + off, b + off);
+                    let mut j = a;
+                    while j < b {
+                        // whole groups of eight rows load directly; the last one pads with FAR
+                        let ptr: [*const Row; 8] = if j + 8 <= len {
+                            std::array::from_fn(|l| base.add(j + l))
+                        } else {
+                            std::array::from_fn(|l| {
+                                if j + l < len {
+                                    base.add(j + l)
+                                } else {
+                                    &FAR as *const Row
+                                }
+                            })
+                        };
+                        let [x, y, z] = transpose_xyz(&ptr);
+                        _mm256_storeu_ps(px.add(n), x);
+                        _mm256_storeu_ps(py.add(n), y);
+                        _mm256_storeu_ps(pz.add(n), z);
+                        let ids = _mm256_add_epi32(
+                            _mm256_set1_epi32(j as i32),
+                            _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+                        );
+                        _mm256_storeu_si256(pi.add(n) as *mut __m256i, ids);
+                        let k = (b - j).min(8);
+                        n += k;
+                        j += k;
+                    }
+                });
+            }
             // pad to a multiple of eight with FAR
             let padded = n.div_ceil(8) * 8;
             for k in n..padded {
@@ -576,49 +615,52 @@ mod x86 {
             std::cell::RefCell::new(Default::default());
     }
 
-    /// Builds the neighbour lists of particles `begin..end` (see `NeighborLists::build`). The
-    /// particles of one cell share their candidates: the points of the cell's box grown by the
-    /// radius, gathered once and transposed.
+    /// Builds the neighbour lists of the particles `ids` (see `NeighborLists::build`).
+    /// Consecutive particles in one cell of the query lattice share their candidates: the points
+    /// of the cell's box grown by the radius (and the drift margin), gathered once and
+    /// transposed.
     ///
     /// # Safety
     /// AVX2 and FMA must be available.
     #[target_feature(enable = "avx2,fma")]
     #[allow(clippy::too_many_arguments)]
     pub(crate) unsafe fn build_lists(
+        ids: &[u32],
         rows: &[Row],
-        grid: &crate::grid::UniformGrid,
+        grids: &[super::super::neighbors::FluidGrid],
         brows: &[Row],
         bgrid: &crate::grid::UniformGrid,
         radius: f32,
-        begin: usize,
-        end: usize,
+        margin: f32,
         lists: &mut super::super::neighbors::ChunkLists,
     ) {
         let r2 = radius * radius;
         CANDIDATES.with_borrow_mut(|(fc, bc)| {
             let out = &mut lists.idx;
-            let mut i = begin;
-            while i < end {
-                let p = rows[i].pos();
-                let cell = grid.cell_index(p);
-                let (lo, hi) = grid.cell_box(p);
-                let (lo, hi) = (lo - Vector::splat(radius), hi + Vector::splat(radius));
+            let mut k = 0;
+            while k < ids.len() {
+                let slot = ids[k] as usize;
+                let p = rows[slot].pos();
+                let (cell, lo, hi) = super::super::neighbors::query_cell(grids, slot, p);
+                let grow = Vector::splat(radius + margin);
+                let (lo, hi) = (lo - grow, hi + grow);
                 unsafe {
-                    fc.fill(rows, grid, lo, hi);
+                    fc.fill_from(rows, grids, lo, hi);
                     bc.fill(brows, bgrid, lo, hi);
                 }
-                while i < end {
-                    let p = rows[i].pos();
-                    if grid.cell_index(p) != cell {
+                while k < ids.len() {
+                    let i = ids[k];
+                    let p = rows[i as usize].pos();
+                    if super::super::neighbors::query_cell(grids, i as usize, p).0 != cell {
                         break;
                     }
                     unsafe {
-                        fc.collect(p, r2, i as u32, out);
+                        fc.collect(p, r2, i, out);
                         lists.off.push(out.len() as u32);
                         bc.collect(p, r2, u32::MAX, out);
                         lists.off.push(out.len() as u32);
                     }
-                    i += 1;
+                    k += 1;
                 }
             }
         });

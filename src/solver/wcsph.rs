@@ -111,105 +111,230 @@ impl Eqs {
     }
 }
 
-/// Density (eq 2 with Akinci boundary terms), pressure (eq 3) and, when the repulsive force
-/// uses it, the mean distance to fluid neighbours, for every particle.
+/// Writes to distinct slots of a slice from many threads.
+pub(crate) struct Scatter<T> {
+    ptr: *mut T,
+    len: usize,
+}
+
+// SAFETY: a `Scatter` only hands out writes to slots its users guarantee distinct.
+unsafe impl<T: Send> Sync for Scatter<T> {}
+unsafe impl<T: Send> Send for Scatter<T> {}
+
+impl<T> Scatter<T> {
+    pub fn new(s: &mut [T]) -> Self {
+        Self {
+            ptr: s.as_mut_ptr(),
+            len: s.len(),
+        }
+    }
+
+    /// # Safety
+    /// No other thread writes or reads slot `i` during the pass (the active set names each
+    /// slot once).
+    #[inline(always)]
+    pub unsafe fn write(&self, i: usize, v: T) {
+        assert!(i < self.len);
+        unsafe { self.ptr.add(i).write(v) }
+    }
+
+    /// # Safety
+    /// As [`Scatter::write`]; the reference must not outlive the pass.
+    #[inline(always)]
+    #[allow(clippy::mut_from_ref)]
+    pub unsafe fn get(&self, i: usize) -> &mut T {
+        assert!(i < self.len);
+        unsafe { &mut *self.ptr.add(i) }
+    }
+}
+
+/// Sums of a particle's density pass.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct DensitySums {
+    /// `sum_j W_ij` over fluid neighbours.
+    pub wf: f32,
+    /// `sum_b psi_b W_ib`.
+    pub wb: f32,
+    /// `sum_j r_ij` over fluid neighbours within the support.
+    pub sum_r: f32,
+    /// Fluid neighbours within the support.
+    pub count: u32,
+    /// `sum_j (x_i - x_j)` over fluid neighbours within the support.
+    pub cf: Vector,
+    /// `sum_b psi_b (x_i - x_b)` over boundary samples within the support.
+    pub cb: Vector,
+    /// `sum_b psi_b` over boundary samples within the support.
+    pub psi: f32,
+}
+
+/// Which distance to the neighbours' mass centre the sleeping criteria need.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Centroid {
+    None,
+    /// Fluid neighbours only (the paper's `d_i`).
+    Fluid,
+    /// Fluid neighbours and boundary samples weighted by `psi`, for the particles that are not
+    /// Awake (the adaptive criteria compare it only there). The first value after a particle
+    /// stops becomes its reference (`d_ref`, NaN until then).
+    WithBoundary,
+}
+
+fn density_sums_scalar(
+    eqs: &Eqs,
+    rows: &[Row],
+    brows: &[Row],
+    fl: &[u32],
+    bl: &[u32],
+    p: Vector,
+) -> DensitySums {
+    let mut s = DensitySums::default();
+    for &j in fl {
+        let d = p - rows[j as usize].pos();
+        let r2 = d.length_squared();
+        if r2 < eqs.support2 {
+            let r = r2.sqrt();
+            s.wf += eqs.kernel.w(r);
+            s.sum_r += r;
+            s.count += 1;
+            s.cf += d;
+        }
+    }
+    for &b in bl {
+        let row = &brows[b as usize];
+        let d = p - row.pos();
+        let r2 = d.length_squared();
+        if r2 < eqs.support2 {
+            s.wb += row.0[3] * eqs.kernel.w(r2.sqrt());
+            s.cb += d * row.0[3];
+            s.psi += row.0[3];
+        }
+    }
+    s
+}
+
+/// Outputs of the density pass, written at the slots of the active particles.
+pub(crate) struct DensityOut<'a> {
+    pub density: &'a mut [f32],
+    pub pressure: &'a mut [f32],
+    /// Mean distance to fluid neighbours (written when the repulsive force uses it).
+    pub mean_dist: &'a mut [f32],
+    /// Distance to the neighbours' mass centre (written unless `centroid` is `None`).
+    pub centroid_dist: &'a mut [f32],
+    /// Reference distance of stopped particles (set where NaN, adaptive mode).
+    pub centroid_ref: &'a mut [f32],
+}
+
+/// Density (eq 2 with Akinci boundary terms) and pressure (eq 3) of every particle of `active`
+/// that is Awake or Intermediate, and the distances the repulsive force and the sleeping
+/// criteria need.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn density_pass(
     eqs: &Eqs,
     rows: &[Row],
     brows: &[Row],
     lists: &NeighborLists,
-    density: &mut [f32],
-    pressure: &mut [f32],
-    mean_dist: &mut [f32],
+    active: &[u32],
+    state: &[u8],
+    centroid: Centroid,
+    out: DensityOut,
 ) {
     let w0 = eqs.kernel.w(0.0);
-    let simd = eqs.simd;
-    let want_dist = eqs.repulsive() && eqs.rep_mean;
-    let one = |i: usize| -> (f32, f32) {
-        let (fl, bl) = lists.of(i);
-        let p = rows[i].pos();
-        #[cfg(target_arch = "x86_64")]
-        if simd {
-            // SAFETY: AVX2 and FMA were detected; list indices are in bounds.
-            let (wf, wb, sum_r, count) =
-                unsafe { super::simd::density_sums(eqs, rows, brows, fl, bl, p, want_dist) };
-            let md = if count > 0 {
-                sum_r / count as f32
-            } else {
-                eqs.kernel.h()
+    let want_md = eqs.repulsive() && eqs.rep_mean;
+    let dens = Scatter::new(out.density);
+    let pres = Scatter::new(out.pressure);
+    let mdist = Scatter::new(out.mean_dist);
+    let cdist = Scatter::new(out.centroid_dist);
+    let dref = Scatter::new(out.centroid_ref);
+    let mass = eqs.mass;
+    active.par_chunks(CHUNK).enumerate().for_each(|(c, ids)| {
+        for (k, &i) in ids.iter().enumerate() {
+            let i = i as usize;
+            if state[i] > crate::fluid::ParticleState::Intermediate as u8 {
+                continue;
+            }
+            let (fl, bl) = lists.of(c * CHUNK + k);
+            let p = rows[i].pos();
+            let want_c = match centroid {
+                Centroid::None => false,
+                Centroid::Fluid => true,
+                Centroid::WithBoundary => state[i] != crate::fluid::ParticleState::Awake as u8,
             };
-            return (eqs.mass * w0 + eqs.mass * wf + wb, md);
-        }
-        let _ = (simd, want_dist);
-        let mut rho = eqs.mass * w0;
-        let mut sum_r = 0.0f32;
-        let mut count = 0u32;
-        let mut wf = 0.0f32;
-        for &j in fl {
-            let r2 = (p - rows[j as usize].pos()).length_squared();
-            if r2 < eqs.support2 {
-                let r = r2.sqrt();
-                wf += eqs.kernel.w(r);
-                sum_r += r;
-                count += 1;
+            let want_extra = want_md || want_c;
+            #[cfg(target_arch = "x86_64")]
+            let s = if eqs.simd {
+                // SAFETY: AVX2 and FMA were detected; list indices are in bounds.
+                unsafe { super::simd::density_sums(eqs, rows, brows, fl, bl, p, want_extra) }
+            } else {
+                density_sums_scalar(eqs, rows, brows, fl, bl, p)
+            };
+            #[cfg(not(target_arch = "x86_64"))]
+            let s = density_sums_scalar(eqs, rows, brows, fl, bl, p);
+            let rho = mass * w0 + mass * s.wf + s.wb;
+            // SAFETY: `active` names each slot once; nothing else touches these slots now.
+            unsafe {
+                dens.write(i, rho);
+                pres.write(i, eqs.pressure(rho));
+                if want_md {
+                    let md = if s.count > 0 {
+                        s.sum_r / s.count as f32
+                    } else {
+                        eqs.kernel.h()
+                    };
+                    mdist.write(i, md);
+                }
+                match centroid {
+                    Centroid::None => {}
+                    Centroid::Fluid => {
+                        let d = if s.count > 0 {
+                            s.cf.length() / s.count as f32
+                        } else {
+                            f32::INFINITY
+                        };
+                        cdist.write(i, d);
+                    }
+                    Centroid::WithBoundary if want_c => {
+                        let w = mass * s.count as f32 + s.psi;
+                        let d = if w > 0.0 {
+                            (s.cf * mass + s.cb).length() / w
+                        } else {
+                            f32::INFINITY
+                        };
+                        cdist.write(i, d);
+                        let r = dref.get(i);
+                        if r.is_nan() {
+                            *r = d;
+                        }
+                    }
+                    Centroid::WithBoundary => {}
+                }
             }
         }
-        rho += eqs.mass * wf;
-        for &b in bl {
-            let row = &brows[b as usize];
-            let r2 = (p - row.pos()).length_squared();
-            if r2 < eqs.support2 {
-                rho += row.0[3] * eqs.kernel.w(r2.sqrt());
-            }
-        }
-        let md = if count > 0 {
-            sum_r / count as f32
-        } else {
-            eqs.kernel.h()
-        };
-        (rho, md)
-    };
-    if eqs.repulsive() && eqs.rep_mean {
-        density
-            .par_chunks_mut(CHUNK)
-            .zip(pressure.par_chunks_mut(CHUNK))
-            .zip(mean_dist.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(c, ((d, p), m))| {
-                for k in 0..d.len() {
-                    let (rho, md) = one(c * CHUNK + k);
-                    d[k] = rho;
-                    p[k] = eqs.pressure(rho);
-                    m[k] = md;
-                }
-            });
-    } else {
-        density
-            .par_chunks_mut(CHUNK)
-            .zip(pressure.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(c, (d, p))| {
-                for k in 0..d.len() {
-                    let (rho, _) = one(c * CHUNK + k);
-                    d[k] = rho;
-                    p[k] = eqs.pressure(rho);
-                }
-            });
-    }
+    });
 }
 
-/// Writes the pressure terms neighbours read into the rows: `p / rho` and `1 / rho`.
-pub(crate) fn pack_pass(rows: &mut [Row], density: &[f32], pressure: &[f32]) {
-    rows.par_chunks_mut(CHUNK)
-        .zip(density.par_chunks(CHUNK))
-        .zip(pressure.par_chunks(CHUNK))
-        .for_each(|((r, d), p)| {
-            for k in 0..r.len() {
-                let inv = 1.0 / d[k];
-                r[k].0[3] = p[k] * inv;
-                r[k].0[7] = inv;
+/// Writes the pressure terms neighbours read into the rows of the active particles that are
+/// Awake or Intermediate: `p / rho` and `1 / rho`.
+pub(crate) fn pack_pass(
+    rows: &mut [Row],
+    density: &[f32],
+    pressure: &[f32],
+    active: &[u32],
+    state: &[u8],
+) {
+    let rows = Scatter::new(rows);
+    active.par_chunks(CHUNK).for_each(|ids| {
+        for &i in ids {
+            let i = i as usize;
+            if state[i] > crate::fluid::ParticleState::Intermediate as u8 {
+                continue;
             }
-        });
+            let inv = 1.0 / density[i];
+            // SAFETY: `active` names each slot once.
+            let r = unsafe { rows.get(i) };
+            r.0[3] = pressure[i] * inv;
+            r.0[7] = inv;
+        }
+    });
 }
 
 /// Result of the force pass over one chunk.
@@ -221,14 +346,17 @@ pub(crate) struct ChunkForces {
     pub bad: Option<u32>,
 }
 
-/// Accelerations of every particle: pressure (eq 4, or eq 7 for pairs with a negative
-/// pressure), viscosity (eq 5 in the `2 (d + 2)` form), gravity and the Akinci boundary terms.
+/// Accelerations of the Awake particles of `active`: pressure (eq 4, or eq 7 for pairs with a
+/// negative pressure), viscosity (eq 5 in the `2 (d + 2)` form), gravity and the Akinci
+/// boundary terms.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn force_pass(
     eqs: &Eqs,
     rows: &[Row],
     brows: &[Row],
     lists: &NeighborLists,
+    active: &[u32],
+    state: &[u8],
     density: &[f32],
     pressure: &[f32],
     mean_dist: &[f32],
@@ -236,21 +364,30 @@ pub(crate) fn force_pass(
     out: &mut Vec<ChunkForces>,
 ) {
     out.clear();
-    out.resize(acc.len().div_ceil(CHUNK), ChunkForces::default());
-    acc.par_chunks_mut(CHUNK)
+    out.resize(active.len().div_ceil(CHUNK), ChunkForces::default());
+    let accs = Scatter::new(acc);
+    active
+        .par_chunks(CHUNK)
         .zip(out.par_iter_mut())
         .enumerate()
-        .for_each(|(c, (a, o))| {
+        .for_each(|(c, (ids, o))| {
             let mut a_max2 = 0.0f32;
-            for (k, a) in a.iter_mut().enumerate() {
-                let i = c * CHUNK + k;
-                let ai = force_on(eqs, rows, brows, lists, density, pressure, mean_dist, i);
-                *a = ai;
+            for (k, &i) in ids.iter().enumerate() {
+                let i = i as usize;
+                if state[i] != crate::fluid::ParticleState::Awake as u8 {
+                    continue;
+                }
+                let pos = c * CHUNK + k;
+                let ai = force_on(
+                    eqs, rows, brows, lists, density, pressure, mean_dist, i, pos,
+                );
+                // SAFETY: `active` names each slot once.
+                unsafe { accs.write(i, ai) };
                 let a2 = ai.length_squared();
                 let finite = a2.is_finite() && rows[i].0.iter().all(|v| v.is_finite());
                 if !finite {
                     if o.bad.is_none() {
-                        o.bad = Some(i as u32);
+                        o.bad = Some(pos as u32);
                     }
                 } else if a2 > a_max2 {
                     a_max2 = a2;
@@ -271,8 +408,9 @@ fn force_on(
     pressure: &[f32],
     mean_dist: &[f32],
     i: usize,
+    pos: usize,
 ) -> Vector {
-    let (fl, bl) = lists.of(i);
+    let (fl, bl) = lists.of(pos);
     #[cfg(target_arch = "x86_64")]
     if eqs.simd {
         // SAFETY: AVX2 and FMA were detected; list indices are in bounds.
@@ -370,17 +508,31 @@ fn force_on(
     a + eqs.gravity
 }
 
-/// Symplectic Euler: `v += a dt`, `x += v dt`. Returns the largest new speed.
-pub(crate) fn integrate_pass(rows: &mut [Row], acc: &[Vector], dt: f32) -> f32 {
-    rows.par_chunks_mut(CHUNK)
-        .zip(acc.par_chunks(CHUNK))
-        .map(|(r, a)| {
+/// Symplectic Euler for the Awake particles of `active`: `v += a dt`, `x += v dt`. Returns the
+/// largest new speed.
+pub(crate) fn integrate_pass(
+    rows: &mut [Row],
+    acc: &[Vector],
+    active: &[u32],
+    state: &[u8],
+    dt: f32,
+) -> f32 {
+    let rows = Scatter::new(rows);
+    active
+        .par_chunks(CHUNK)
+        .map(|ids| {
             let mut v2max = 0.0f32;
-            for k in 0..r.len() {
-                let v = r[k].vel() + a[k] * dt;
-                let x = r[k].pos() + v * dt;
-                r[k].set_vel(v);
-                r[k].set_pos(x);
+            for &i in ids {
+                let i = i as usize;
+                if state[i] != crate::fluid::ParticleState::Awake as u8 {
+                    continue;
+                }
+                // SAFETY: `active` names each slot once.
+                let r = unsafe { rows.get(i) };
+                let v = r.vel() + acc[i] * dt;
+                let x = r.pos() + v * dt;
+                r.set_vel(v);
+                r.set_pos(x);
                 v2max = v2max.max(v.length_squared());
             }
             v2max

@@ -1,0 +1,276 @@
+//! Classification of particles into Awake, Intermediate and Asleep (paper §4.1, §4.3,
+//! Algorithm 2; DESIGN §3).
+//!
+//! Runs at the start of a step on the active set (the Awake and Intermediate particles, which
+//! have fresh densities, pressures and centroid distances from the last step):
+//!
+//! 1. every active particle evaluates the criteria; those that meet them are Awake, and an Awake
+//!    particle above the flood threshold makes all its fluid neighbours Awake (the flood fill);
+//! 2. the other fluid neighbours of Awake particles are Intermediate (a particle woken by the
+//!    flood fill that is not yet in the active set marks its own neighbours from the next step
+//!    on);
+//! 3. everything else is Asleep: it keeps position, density and pressure, with zero velocity.
+//!
+//! Marks are set with atomic `fetch_or` on per-particle flags, so the result does not depend on
+//! the order threads run in. Particles reached for the first time (asleep, not yet in the active
+//! set) are returned as newcomers; the caller builds their neighbour lists.
+
+use super::neighbors::{CHUNK, NeighborLists};
+use crate::fluid::{DEAD, FluidParticles, ParticleState, flag};
+use crate::params::SleepMode;
+use rayon::prelude::*;
+use std::sync::atomic::Ordering;
+
+/// Scales of the scale-free thresholds.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Scales {
+    /// `|g|` (with a floor so that zero gravity still has a scale).
+    pub g: f32,
+    /// Spacing.
+    pub spacing: f32,
+    /// Rest density.
+    pub rho0: f32,
+    /// `support^2`.
+    pub support2: f32,
+}
+
+/// Counts of the particles in each state after a classification.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Counts {
+    pub awake: usize,
+    pub intermediate: usize,
+}
+
+const AWAKE: u8 = ParticleState::Awake as u8;
+const INTER: u8 = ParticleState::Intermediate as u8;
+const ASLEEP: u8 = ParticleState::Asleep as u8;
+
+/// Classifies the active particles and their neighbours. `dt` is the last step's time step
+/// (for the adaptive hysteresis). Newcomers are appended to `newcomers` (sorted, unique).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn classify(
+    p: &mut FluidParticles,
+    lists: &NeighborLists,
+    active: &[u32],
+    mode: &SleepMode,
+    sc: Scales,
+    dt: f32,
+    newcomers: &mut Vec<u32>,
+    found: &mut Vec<Vec<u32>>,
+) -> Counts {
+    let nchunks = active.len().div_ceil(CHUNK);
+    found.resize_with(nchunks, Vec::new);
+    for f in found.iter_mut() {
+        f.clear();
+    }
+    let sgs = sc.g * sc.spacing;
+    // 1. criteria and flood fill
+    {
+        let rows = &p.rows;
+        let state = &p.state;
+        let flags = &p.flags;
+        let pressure = &p.pressure;
+        let d = &p.sleep.d;
+        let p_ref = &p.sleep.p_ref;
+        let d_ref = &p.sleep.d_ref;
+        let timer = super::wcsph::Scatter::new(&mut p.sleep.timer);
+        active
+            .par_chunks(CHUNK)
+            .zip(found.par_iter_mut())
+            .enumerate()
+            .for_each(|(c, (ids, fnd))| {
+                for (k, &i) in ids.iter().enumerate() {
+                    let i = i as usize;
+                    let st = state[i];
+                    if st > INTER {
+                        continue;
+                    }
+                    let v2 = rows[i].vel().length_squared();
+                    let (awake, flood) = match mode {
+                        SleepMode::Off => (true, false),
+                        SleepMode::Paper(t) => {
+                            // e / (m g s) = v^2 / (2 g s)
+                            let e = 0.5 * v2 / sgs;
+                            let awake = e >= t.energy
+                                || pressure[i] >= t.pressure * sc.rho0 * sgs
+                                || d[i] >= t.surface_distance * sc.spacing;
+                            (awake, awake && e >= t.flood_energy)
+                        }
+                        SleepMode::Adaptive(t) => {
+                            let speed = v2.sqrt() / sgs.sqrt();
+                            if st == AWAKE {
+                                // SAFETY: `active` names each slot once.
+                                let tm = unsafe { timer.get(i) };
+                                if speed >= t.wake_speed {
+                                    *tm = 0.0;
+                                } else if speed < t.sleep_speed {
+                                    *tm += dt;
+                                }
+                                let awake = speed >= t.wake_speed || *tm < t.time_until_sleep;
+                                (awake, speed >= t.flood_speed)
+                            } else {
+                                let dp = (pressure[i] - p_ref[i]).abs();
+                                // d_ref is NaN until the first density pass after stopping
+                                let dd = if d_ref[i].is_nan() {
+                                    0.0
+                                } else {
+                                    (d[i] - d_ref[i]).abs()
+                                };
+                                let awake = dp >= t.pressure_change * sc.rho0 * sgs
+                                    || dd >= t.surface_change * sc.spacing;
+                                (awake, false)
+                            }
+                        }
+                    };
+                    if !awake {
+                        continue;
+                    }
+                    flags[i].fetch_or(flag::MARK_AWAKE, Ordering::Relaxed);
+                    if flood {
+                        mark_neighbours(
+                            lists,
+                            c * CHUNK + k,
+                            i,
+                            rows,
+                            state,
+                            flags,
+                            sc,
+                            flag::MARK_AWAKE,
+                            fnd,
+                        );
+                    }
+                }
+            });
+    }
+    // neighbours of Awake particles are (at least) Intermediate; a second pass, so that the
+    // Awake marks are all set and most checks end at a plain load
+    {
+        let rows = &p.rows;
+        let state = &p.state;
+        let flags = &p.flags;
+        active
+            .par_chunks(CHUNK)
+            .zip(found.par_iter_mut())
+            .enumerate()
+            .for_each(|(c, (ids, fnd))| {
+                for (k, &i) in ids.iter().enumerate() {
+                    let i = i as usize;
+                    if state[i] == DEAD || flags[i].load(Ordering::Relaxed) & flag::MARK_AWAKE == 0
+                    {
+                        continue;
+                    }
+                    mark_neighbours(
+                        lists,
+                        c * CHUNK + k,
+                        i,
+                        rows,
+                        state,
+                        flags,
+                        sc,
+                        flag::MARK_NEAR,
+                        fnd,
+                    );
+                }
+            });
+    }
+    newcomers.clear();
+    for f in found.iter() {
+        newcomers.extend_from_slice(f);
+    }
+    newcomers.sort_unstable();
+    // 3. apply the marks to the active set and the newcomers
+    let FluidParticles {
+        rows,
+        state,
+        flags,
+        pressure,
+        sleep,
+        ..
+    } = p;
+    let rows = super::wcsph::Scatter::new(rows);
+    let state = super::wcsph::Scatter::new(state);
+    let p_ref = super::wcsph::Scatter::new(&mut sleep.p_ref);
+    let d_ref = super::wcsph::Scatter::new(&mut sleep.d_ref);
+    let timer = super::wcsph::Scatter::new(&mut sleep.timer);
+    let (flags, pressure) = (&*flags, &*pressure);
+    let apply = |i: usize| -> (usize, usize) {
+        // SAFETY: each slot is applied once (active entries and newcomers are disjoint), and
+        // only through these scatters.
+        unsafe {
+            let st = state.get(i);
+            let old = *st;
+            if old == DEAD {
+                return (0, 0);
+            }
+            let f = flags[i].fetch_and(flag::LISTED, Ordering::Relaxed);
+            let new = if f & flag::MARK_AWAKE != 0 {
+                AWAKE
+            } else if f & flag::MARK_NEAR != 0 {
+                INTER
+            } else {
+                ASLEEP
+            };
+            if old == AWAKE && new != AWAKE {
+                // stops: zero velocity, remember what it stopped with
+                rows.get(i).set_vel(crate::math::Vector::ZERO);
+                *p_ref.get(i) = pressure[i];
+                *d_ref.get(i) = f32::NAN;
+            }
+            if new == AWAKE && old != AWAKE {
+                *timer.get(i) = 0.0;
+            }
+            *st = new;
+            ((new == AWAKE) as usize, (new == INTER) as usize)
+        }
+    };
+    let count = |ids: &[u32]| {
+        ids.par_chunks(CHUNK)
+            .map(|ids| {
+                ids.iter().fold((0, 0), |acc, &i| {
+                    let (a, b) = apply(i as usize);
+                    (acc.0 + a, acc.1 + b)
+                })
+            })
+            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+    };
+    let (a1, i1) = count(active);
+    let (a2, i2) = count(newcomers);
+    Counts {
+        awake: a1 + a2,
+        intermediate: i1 + i2,
+    }
+}
+
+/// Sets `bit` on the fluid neighbours (within the support) of the active entry at `pos`
+/// (slot `i`); neighbours reached for the first time go to `found`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn mark_neighbours(
+    lists: &NeighborLists,
+    pos: usize,
+    i: usize,
+    rows: &[crate::fluid::Row],
+    state: &[u8],
+    flags: &[std::sync::atomic::AtomicU8],
+    sc: Scales,
+    bit: u8,
+    found: &mut Vec<u32>,
+) {
+    let seen = flag::MARK_AWAKE | bit;
+    let (fl, _) = lists.of(pos);
+    let x = rows[i].pos();
+    for &j in fl {
+        let j = j as usize;
+        // cheap checks first: most neighbours are marked already
+        if flags[j].load(Ordering::Relaxed) & seen != 0
+            || state[j] == DEAD
+            || (rows[j].pos() - x).length_squared() >= sc.support2
+        {
+            continue;
+        }
+        let old = flags[j].fetch_or(bit, Ordering::Relaxed);
+        if old & (flag::LISTED | flag::MARK_AWAKE | flag::MARK_NEAR) == 0 {
+            found.push(j as u32);
+        }
+    }
+}

@@ -1,0 +1,331 @@
+//! The sleeping strategy (paper §4, Algorithm 2): states, cost that follows the awake set,
+//! waking, and no hanging water.
+
+mod common;
+
+use sleepy_sph::math::Vector;
+use sleepy_sph::{
+    AdaptiveSleep, BoundaryOptions, FluidWorld, PaperSleep, ParticleState, SleepMode, SpeedOfSound,
+};
+
+/// Velocities are multiplied by this after every settling substep.
+const DAMPING: f32 = 0.98;
+
+/// Damps a world for `damp_time` seconds, then steps it until every particle sleeps (at most
+/// `max_time` seconds in all). Returns the time at which it was fully asleep.
+fn settle_to_sleep(world: &mut FluidWorld, damp_time: f64, max_time: f64) -> f64 {
+    let ids: Vec<u32> = world.particles().map(|p| p.id).collect();
+    while world.time() < max_time {
+        let s = world.substep(1.0).expect("settling step");
+        if world.time() < damp_time {
+            for &id in &ids {
+                let v = world.particle(id).expect("live").velocity;
+                world.set_velocity(id, v * DAMPING).expect("live");
+            }
+        } else if s.asleep == world.num_particles() {
+            return world.time();
+        }
+    }
+    panic!(
+        "did not fall asleep within {max_time} s: {:?}",
+        world.state_counts()
+    );
+}
+
+fn pool(spacing: f32, size: Vector, depth: f32, sleep: SleepMode) -> FluidWorld {
+    let mut world = FluidWorld::builder()
+        .spacing(spacing)
+        .sleep(sleep)
+        .build()
+        .expect("valid parameters");
+    world
+        .add_box_tank(
+            Vector::ZERO,
+            Vector::new(size.x, size.y, size.z),
+            BoundaryOptions::default(),
+        )
+        .expect("tank");
+    world
+        .add_block(Vector::ZERO, Vector::new(size.x, depth, size.z))
+        .expect("block");
+    world
+}
+
+fn positions(world: &FluidWorld) -> Vec<(u32, [u32; 3])> {
+    let mut v: Vec<(u32, [u32; 3])> = world
+        .particles()
+        .map(|p| {
+            (
+                p.id,
+                [
+                    p.position.x.to_bits(),
+                    p.position.y.to_bits(),
+                    p.position.z.to_bits(),
+                ],
+            )
+        })
+        .collect();
+    v.sort_by_key(|p| p.0);
+    v
+}
+
+/// With every threshold at zero nothing can sleep, and the paper mode must give the trajectory
+/// of sleeping off bit for bit (one code path, one switch).
+#[test]
+fn sleep_off_identical() {
+    let run = |sleep: SleepMode| {
+        let mut w = FluidWorld::builder()
+            .spacing(0.02)
+            .speed_of_sound(SpeedOfSound::Fixed(25.0))
+            .sleep(sleep)
+            .build()
+            .expect("valid parameters");
+        w.add_box_tank(
+            Vector::ZERO,
+            Vector::new(0.6, 0.5, 0.2),
+            BoundaryOptions::default(),
+        )
+        .expect("tank");
+        w.add_block(Vector::ZERO, Vector::new(0.3, 0.4, 0.2))
+            .expect("block");
+        let mut rebuilds = 0;
+        for _ in 0..200 {
+            let s = w.substep(1.0).expect("step");
+            rebuilds += s.rebuilt_neighbors as u32;
+            if !matches!(sleep, SleepMode::Off) {
+                assert_eq!(s.awake, w.num_particles(), "zero thresholds: all awake");
+            }
+        }
+        (positions(&w), rebuilds)
+    };
+    let (off, r_off) = run(SleepMode::Off);
+    let zero = PaperSleep {
+        energy: 0.0,
+        pressure: 0.0,
+        surface_distance: 0.0,
+        flood_energy: 0.0,
+    };
+    let (paper, r_paper) = run(SleepMode::Paper(zero));
+    println!(
+        "{} particles, 200 substeps, {r_off} / {r_paper} rebuilds",
+        off.len()
+    );
+    assert_eq!(r_off, r_paper);
+    let differ = off.iter().zip(&paper).filter(|(a, b)| a != b).count();
+    assert_eq!(
+        differ, 0,
+        "{differ} particles differ between off and zero-threshold paper mode"
+    );
+}
+
+/// A fully asleep pool stays exactly still for 1000 steps and processes (near) zero particles.
+#[test]
+fn settled_pool_still() {
+    let mut w = pool(
+        0.025,
+        Vector::new(0.5, 0.4, 0.5),
+        0.2,
+        SleepMode::Adaptive(AdaptiveSleep::default()),
+    );
+    let t_sleep = settle_to_sleep(&mut w, 0.5, 6.0);
+    println!(
+        "{} particles, fully asleep at t = {t_sleep:.3} s",
+        w.num_particles()
+    );
+    let before = positions(&w);
+    let mut processed = 0usize;
+    for _ in 0..1000 {
+        let s = w.substep(1.0).expect("step");
+        processed += s.processed;
+    }
+    let after = positions(&w);
+    let moved = before.iter().zip(&after).filter(|(a, b)| a != b).count();
+    println!("over 1000 steps: {moved} particles moved, {processed} particle-steps processed");
+    assert_eq!(moved, 0, "a sleeping pool must stay exactly still");
+    assert_eq!(processed, 0, "a sleeping pool must cost nothing");
+}
+
+/// A settled column, fully asleep; remove its bottom half: the rest must fall, nothing may stay
+/// frozen in the air.
+#[test]
+fn drain_no_hanging() {
+    let s = 0.02;
+    let mut w = pool(
+        s,
+        Vector::new(0.2, 0.6, 0.2),
+        0.4,
+        SleepMode::Adaptive(AdaptiveSleep::default()),
+    );
+    let t_sleep = settle_to_sleep(&mut w, 0.5, 6.0);
+    let bottom: Vec<u32> = w
+        .particles()
+        .filter(|p| p.position.y < 0.2)
+        .map(|p| p.id)
+        .collect();
+    let n0 = w.num_particles();
+    w.remove_particles(&bottom).expect("ids exist");
+    assert_eq!(w.num_particles(), n0 - bottom.len());
+    let start = w.time();
+    let y0: std::collections::HashMap<u32, f32> =
+        w.particles().map(|p| (p.id, p.position.y)).collect();
+    let mut min_y = y0.clone();
+    // free fall over the 0.2 m gap takes 0.2 s
+    while w.time() < start + 0.4 {
+        w.step_frame(0.01).expect("step");
+        for p in w.particles() {
+            let m = min_y.get_mut(&p.id).expect("same particles");
+            *m = m.min(p.position.y);
+        }
+    }
+    let fell = |id: &u32| y0[id] - min_y[id];
+    let least = y0.keys().map(fell).fold(f32::INFINITY, f32::min);
+    let frozen = y0.keys().filter(|id| fell(id) < 0.15).count();
+    println!(
+        "asleep at {t_sleep:.2} s; removed {} of {n0}; within 0.4 s every remaining particle fell \
+         at least {least:.3} m ({frozen} fell less than 0.15 m)",
+        bottom.len()
+    );
+    // the gap under the remaining water is 0.2 m (minus the first layer's half spacing)
+    assert_eq!(
+        frozen, 0,
+        "{frozen} particles did not fall into the drained gap"
+    );
+}
+
+/// A blob dropped onto the middle of a sleeping pool wakes the region it hits; 0.1 s after the
+/// impact at least half of the particles more than 20 spacings from it still sleep; once the
+/// motion dies the whole pool sleeps again.
+#[test]
+fn blob_wakes() {
+    let s = 0.025;
+    let size = Vector::new(1.25, 0.5, 1.25);
+    let mut w = pool(
+        s,
+        size,
+        0.125,
+        SleepMode::Adaptive(AdaptiveSleep::default()),
+    );
+    let t_sleep = settle_to_sleep(&mut w, 0.5, 8.0);
+    let centre = Vector::new(0.5 * size.x, 0.125, 0.5 * size.z);
+    let far_ids: Vec<u32> = w
+        .particles()
+        .filter(|p| {
+            let d = p.position - centre;
+            (d.x * d.x + d.z * d.z).sqrt() > 20.0 * s
+        })
+        .map(|p| p.id)
+        .collect();
+    // a 0.1 m cube of water 0.1 m above the surface, falling
+    let lo = centre + Vector::new(-0.05, 0.1, -0.05);
+    w.add_block_with_velocity(lo, lo + Vector::splat(0.1), Vector::new(0.0, -1.0, 0.0))
+        .expect("blob");
+    let blob_bottom = lo.y + 0.5 * s;
+    // impact: 0.1 m at 1 m/s with gravity, about 0.07 s
+    let t_impact =
+        w.time() + ((1.0f64 + 2.0 * 9.81 * (blob_bottom - 0.125) as f64).sqrt() - 1.0) / 9.81;
+    while w.time() < t_impact + 0.1 {
+        w.step_frame(0.01).expect("step");
+    }
+    let far_asleep = far_ids
+        .iter()
+        .filter(|&&id| w.particle(id).expect("live").state == ParticleState::Asleep)
+        .count();
+    let (a, i, z) = w.state_counts();
+    println!(
+        "pool asleep at {t_sleep:.2} s; 0.1 s after impact: {a} awake, {i} intermediate, {z} \
+         asleep; {far_asleep} of {} far particles asleep",
+        far_ids.len()
+    );
+    assert!(a > 0, "the impact must wake the pool");
+    assert!(
+        2 * far_asleep >= far_ids.len(),
+        "fewer than half of the far particles sleep 0.1 s after impact"
+    );
+    let t_wake = w.time();
+    let mut t_all = None;
+    while w.time() < t_wake + 8.0 {
+        w.step_frame(0.02).expect("step");
+        if w.state_counts().2 == w.num_particles() {
+            t_all = Some(w.time());
+            break;
+        }
+    }
+    let t_all = t_all.expect("the pool must fall asleep again within 8 s");
+    println!(
+        "whole pool asleep again {:.2} s after the impact",
+        t_all - t_impact
+    );
+}
+
+/// Classification on a hand-built configuration: a free cube of fluid (just released, so
+/// pressures are zero and speeds tiny) with one moving particle at its centre. Paper mode: the
+/// surface (large distance to the neighbours' mass centre) and the moving particle are Awake,
+/// their other neighbours Intermediate, the still particles deep inside Asleep; above the flood
+/// threshold the mover's neighbours are Awake too.
+#[test]
+fn classification_paper_mode() {
+    for (speed, flood) in [(0.15f32, false), (0.5, true)] {
+        classify_cube(speed, flood);
+    }
+}
+
+fn classify_cube(speed: f32, flood: bool) {
+    let s = 0.1;
+    let mut w = FluidWorld::builder()
+        .spacing(s)
+        .speed_of_sound(SpeedOfSound::Fixed(10.0))
+        .sleep(SleepMode::Paper(PaperSleep::default()))
+        .build()
+        .expect("valid parameters");
+    let n = 11;
+    let ids = w
+        .add_block(Vector::splat(10.0), Vector::splat(10.0 + n as f32 * s))
+        .expect("block");
+    let at = |i: u32, j: u32, k: u32| ids.start + i + n * (j + n * k);
+    let mover = at(5, 5, 5);
+    let deep = at(3, 3, 3); // 3 layers in, 3.5 spacings from the mover
+    let surface = at(0, 5, 5);
+    let below = at(1, 5, 5);
+    // e / (m g s) = v^2 / (2 g s): 0.011 at 0.15 m/s (between E = 0.005 and the flood
+    // threshold 0.02), 0.13 at 0.5 m/s
+    w.set_velocity(mover, Vector::new(0.0, 0.0, speed))
+        .expect("id");
+    w.substep(1e-4).expect("first step computes densities");
+    w.substep(1e-4).expect("second step classifies");
+    let st = |id| w.particle(id).expect("live").state;
+    println!(
+        "mover at {speed} m/s: surface {:?}, below surface {:?}, mover {:?}, its neighbour {:?}, \
+         deep {:?}",
+        st(surface),
+        st(below),
+        st(mover),
+        st(at(5, 5, 6)),
+        st(deep)
+    );
+    assert_eq!(st(surface), ParticleState::Awake, "free surface: d_i >= D");
+    assert_eq!(st(mover), ParticleState::Awake, "moving: e_i >= E");
+    assert_eq!(
+        st(below),
+        ParticleState::Intermediate,
+        "neighbour of the surface"
+    );
+    if flood {
+        assert_eq!(
+            st(at(5, 5, 6)),
+            ParticleState::Awake,
+            "flooded by the mover"
+        );
+        assert_eq!(
+            st(deep),
+            ParticleState::Intermediate,
+            "neighbour of a flooded one"
+        );
+    } else {
+        assert_eq!(
+            st(at(5, 5, 6)),
+            ParticleState::Intermediate,
+            "neighbour of the mover"
+        );
+        assert_eq!(st(deep), ParticleState::Asleep, "deep and still");
+    }
+}
