@@ -37,9 +37,10 @@ impl DamBreak {
     }
 }
 
-/// The paper's corner dam break (Fig. 5, Table 2): a box tank `1.0 × 1.0 m` of floor and
-/// `0.8 m` high; a block of water `0.5 × 0.5 m` of floor and `0.5 m` high in one corner. The
-/// spacing is chosen so that the block holds about `particles` particles.
+/// The paper's corner dam break (Fig. 5, Table 2): a box `1.0 × 1.0 m` of floor and `0.8 m`
+/// high; a block of water `0.5 × 0.5 m` of floor and `0.5 m` high in one corner. The spacing is
+/// chosen so that the block holds about `particles` particles. The box is closed: with free-slip
+/// walls the jet that runs up the far corner reaches about 2.7 m and would leave an open tank.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CornerDamBreak {
     /// Approximate number of fluid particles.
@@ -65,7 +66,7 @@ impl CornerDamBreak {
     pub fn build(&self, builder: FluidWorldBuilder) -> SphResult<FluidWorld> {
         let s = self.spacing();
         let mut w = builder.spacing(s).build()?;
-        w.add_box_tank(Vector::ZERO, Self::TANK, BoundaryOptions::default())?;
+        w.add_closed_box(Vector::ZERO, Self::TANK, BoundaryOptions::default())?;
         let n = |e: f32| (e / s + 1e-4).floor() as usize;
         let (nx, ny, nz) = (n(Self::WATER.x), n(Self::WATER.y), n(Self::WATER.z));
         // deterministic jitter (SplitMix64), so that runs are reproducible

@@ -462,6 +462,46 @@ impl FluidWorld {
         self.add_boundary(samples, Pose::IDENTITY, options)
     }
 
+    /// Adds a closed box (a tank with a lid) whose wetted inner faces are
+    /// `inner_min..inner_max`, sampled like [`FluidWorld::add_box_tank`].
+    pub fn add_closed_box(
+        &mut self,
+        inner_min: Vector,
+        inner_max: Vector,
+        options: BoundaryOptions,
+    ) -> SphResult<BoundaryHandle> {
+        self.check_box("box", inner_min, inner_max)?;
+        let s = self.fluid.spacing;
+        let samples = BoundarySamples::from_points(
+            crate::boundary::closed_box_samples(inner_min, inner_max, s),
+            s,
+        );
+        self.add_boundary(samples, Pose::IDENTITY, options)
+    }
+
+    fn check_box(&self, what: &str, inner_min: Vector, inner_max: Vector) -> SphResult<()> {
+        if !inner_min.is_finite() {
+            return Err(SphError::invalid(
+                format!("{what}.inner_min"),
+                format!("must be finite, got {inner_min:?}"),
+            ));
+        }
+        if !inner_max.is_finite() {
+            return Err(SphError::invalid(
+                format!("{what}.inner_max"),
+                format!("must be finite, got {inner_max:?}"),
+            ));
+        }
+        let ext = inner_max - inner_min;
+        if ext.min_element() <= 0.0 {
+            return Err(SphError::invalid(
+                format!("{what}.inner_max"),
+                format!("inner_max must exceed inner_min along every axis, got extent {ext:?}"),
+            ));
+        }
+        Ok(())
+    }
+
     /// Every particle, in the internal (cell) order.
     pub fn particles(&self) -> impl Iterator<Item = ParticleData> + '_ {
         (0..self.particles.len())

@@ -21,10 +21,12 @@
 //! throws a resting block off the walls).
 
 mod samples;
+mod sampling;
 mod tank;
 
 pub use samples::BoundarySamples;
-pub use tank::box_tank_samples;
+pub use sampling::{SamplingOptions, sample_shape};
+pub use tank::{box_tank_samples, closed_box_samples};
 
 /// Distance, in spacings, between a boundary's wetted surface and the layer of samples behind it.
 pub const SAMPLE_INSET: f32 = 0.6;

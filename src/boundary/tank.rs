@@ -7,9 +7,24 @@ use crate::math::Vector;
 /// `inner_max.y`. Points lie on a lattice of step close to `spacing` along each axis, each point
 /// once.
 pub fn box_tank_samples(inner_min: Vector, inner_max: Vector, spacing: f32) -> Vec<Vector> {
+    box_samples(inner_min, inner_max, spacing, false)
+}
+
+/// As [`box_tank_samples`], with a lid: a closed box whose inner faces are
+/// `inner_min..inner_max`.
+pub fn closed_box_samples(inner_min: Vector, inner_max: Vector, spacing: f32) -> Vec<Vector> {
+    box_samples(inner_min, inner_max, spacing, true)
+}
+
+fn box_samples(inner_min: Vector, inner_max: Vector, spacing: f32, lid: bool) -> Vec<Vector> {
     let inset = SAMPLE_INSET * spacing;
     let lo = inner_min - Vector::splat(inset);
-    let hi = Vector::new(inner_max.x + inset, inner_max.y, inner_max.z + inset);
+    let top = if lid {
+        inner_max.y + inset
+    } else {
+        inner_max.y
+    };
+    let hi = Vector::new(inner_max.x + inset, top, inner_max.z + inset);
     let ext = hi - lo;
     let count = |e: f32| ((e / spacing).round() as i64).max(1);
     let (nx, ny, nz) = (count(ext.x), count(ext.y), count(ext.z));
@@ -18,7 +33,7 @@ pub fn box_tank_samples(inner_min: Vector, inner_max: Vector, spacing: f32) -> V
     for k in 0..=nz {
         for j in 0..=ny {
             for i in 0..=nx {
-                let on_wall = i == 0 || i == nx || k == 0 || k == nz || j == 0;
+                let on_wall = i == 0 || i == nx || k == 0 || k == nz || j == 0 || (lid && j == ny);
                 if on_wall {
                     points.push(lo + Vector::new(i as f32, j as f32, k as f32) * step);
                 }
