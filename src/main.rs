@@ -37,6 +37,12 @@ enum Command {
         /// Sleeping strategy.
         #[arg(long, default_value = "off", value_parser = ["off", "paper", "adaptive"])]
         sleep: String,
+        /// Adaptive sleeping: wake speed in sqrt(g spacing) (default 0.1).
+        #[arg(long)]
+        wake_speed: Option<f32>,
+        /// Adaptive sleeping: sleep speed in sqrt(g spacing) (default 0.05).
+        #[arg(long)]
+        sleep_speed: Option<f32>,
         /// corner-dam-break: simulated seconds.
         #[arg(long, default_value_t = 6.0)]
         until: f64,
@@ -102,6 +108,8 @@ fn main() -> ExitCode {
         Command::Bench {
             scene,
             sleep,
+            wake_speed,
+            sleep_speed,
             until,
             jitter,
             out,
@@ -125,10 +133,21 @@ fn main() -> ExitCode {
             };
             let sleep = match sleep.as_str() {
                 "paper" => SleepMode::Paper(Default::default()),
-                "adaptive" => SleepMode::Adaptive(Default::default()),
+                "adaptive" => {
+                    let mut a = sleepy_sph::AdaptiveSleep::default();
+                    if let Some(w) = wake_speed {
+                        a.wake_speed = w;
+                    }
+                    if let Some(v) = sleep_speed {
+                        a.sleep_speed = v;
+                    }
+                    SleepMode::Adaptive(a)
+                }
                 _ => SleepMode::Off,
             };
-            if scene == "corner-dam-break" {
+            if let Err(e) = sleep.validate() {
+                Err(e.into())
+            } else if scene == "corner-dam-break" {
                 corner_cmd(particles, sleep, solver, jitter, until, out)
             } else {
                 bench_cmd(scene, particles, steps, warmup, json, solver, sleep)

@@ -1033,6 +1033,25 @@ impl FluidWorld {
                 &mut self.newcomers,
                 &mut self.found,
             );
+            // entries that fell asleep still sit in the active set (their lists are indexed by
+            // position); once they are the majority, drop them and rebuild the lists of the
+            // rest, so that the passes never iterate a mostly sleeping set
+            let live = self.counts.awake + self.counts.intermediate - self.newcomers.len().min(
+                self.counts.awake + self.counts.intermediate,
+            );
+            let departed = self.active.len().saturating_sub(live);
+            if departed > self.active.len() / 2 + 64 {
+                let p = &self.particles;
+                self.active.retain(|&i| {
+                    let keep = p.state[i as usize] <= ParticleState::Intermediate as u8;
+                    if !keep {
+                        p.flags[i as usize]
+                            .fetch_and(!flag::LISTED, std::sync::atomic::Ordering::Relaxed);
+                    }
+                    keep
+                });
+                self.build_lists(0, self.drift);
+            }
             if !self.newcomers.is_empty() {
                 let from = self.active.len();
                 for &i in &self.newcomers {

@@ -1,76 +1,4 @@
-//! Boundary samples of any [Parry](parry3d) shape.
-//!
-//! [`sample_shape`] turns a collider's shape into boundary sample points, in the shape's local
-//! frame, for [`BoundarySamples::from_points`](super::BoundarySamples::from_points): one layer of
-//! points `inset` behind the wetted surface (by default [`SAMPLE_INSET`]` * spacing`, see the
-//! [module docs](super)), about one spacing apart. Sample a collider once and reuse the points.
-//!
-//! ## Where the samples lie
-//!
-//! For a closed solid the samples lie on its *inset surface*: the points inside the solid at
-//! distance `inset` from its surface. For a cuboid it is the cuboid shrunk by `inset`, for a ball
-//! of radius `r` the sphere of radius `r - inset`; behind a concave edge of a mesh it is a circular
-//! arc of radius `inset` around the edge. For an open surface (a triangle mesh with boundary
-//! edges, a heightfield, a triangle, a half-space) "inside" is the side opposite the face normals
-//! (below a heightfield) and the samples lie `inset` behind the faces, up to the open border.
-//! A closed mesh is taken as outward-facing; if its triangles all face inward (negative signed
-//! volume) it is flipped first.
-//!
-//! ## How
-//!
-//! - **Cuboid**: a lattice on the faces of the shrunk box, as
-//!   [`box_tank_samples`](super::box_tank_samples), each point once (edges and corners shared);
-//!   each axis has `round(length / spacing)` steps.
-//! - **Ball, capsule, cylinder, cone, round cylinder, round cone**: the inset surface is a surface
-//!   of revolution. Its profile curve (lines and arcs) is split into runs at its sharp corners;
-//!   each run is sampled at equal arc-length steps close to the spacing (a run from a corner to
-//!   the axis, such as a disk, is stepped from the corner), and each node becomes a ring of
-//!   `round(2 pi rho / spacing)` points. Points are exactly on the inset surface.
-//! - **Convex polyhedron, triangle mesh, heightfield, triangle, half-space, round cuboid, round
-//!   convex polyhedron**: the inset surface is the level set "signed distance to a triangle mesh
-//!   `= -inset`" (for round shapes: distance to the inner shape `= border_radius - inset`).
-//!   Candidates (about 11 per spacing²) come from seeds: a jittered lattice on every face,
-//!   offset along its normal, and fans of directions around every edge and vertex (the arcs and
-//!   patches behind concave edges and corners). A seed is kept only where the surface point it
-//!   came from is the closest one, so the kept candidates partition the inset surface and their
-//!   areas add up to its area. A Poisson-disk selection of as many samples as that area holds
-//!   spacing² is relaxed by 20 iterations of repulsion between neighbours, each move projected
-//!   back onto the level set with exact point-to-mesh projections (and a final exact projection
-//!   of every sample). Then samples closer than 0.81 spacing are thinned out, every candidate
-//!   farther than 0.85 spacing from all samples becomes one, and isolated samples (nearest
-//!   neighbour beyond 1.25 spacing, as in sharp corners of an open border) get a neighbour or
-//!   move closer to one. This costs about 30 to 100 µs per sample on one core (the projections
-//!   and the relaxation run in parallel with rayon).
-//! - **Compound**: each part is sampled in its own frame and moved by its pose. A sample is
-//!   dropped if the surface point it stands behind is covered by another part (the surface is
-//!   inside the union there: overlaps, touching faces), and a sample closer than 0.82 spacing to
-//!   a sample of an earlier part is dropped (coplanar faces of parts side by side). The arcs that
-//!   the union's inset surface has at concave junctions between parts are not filled. A mesh part
-//!   covers others only if it has pseudo-normals ([`TriMeshFlags::ORIENTED`]).
-//!
-//! Nearest neighbours are 0.8 to 1.3 spacings away (structured samplers: at least 0.82 along
-//! every row and ring; meshes: at least 0.81, about 0.97 on average), and there is about one
-//! sample per spacing² of inset surface. The structured samplers take well under a millisecond
-//! for 10 000 samples. The output is deterministic (fixed-seed hashes; the parallel parts
-//! collect in order).
-//!
-//! ## Thin shapes
-//!
-//! Where two opposite layers of samples would be closer than 0.82 spacing (including shapes
-//! thinner than `2 * inset`, whose inset surface does not exist there), they merge into one layer
-//! midway: a thin cuboid gets a single mid-plane, a thin cylinder a mid-disk or an axis line, a
-//! thin capsule or a needle cone its axis, a small ball its centre, a cone thinner than
-//! `2 * inset` its incentre, and a thin part of a mesh bounded by two opposite faces (a plate) its
-//! mid-sheet. Those samples are less than `inset` behind the surface. Parts of a mesh thinner
-//! than `2 * inset` without two opposite faces (a thin wedge's edge, a spike) get no samples.
-//! Along curved profiles, a node closer than 0.82 spacing to an earlier one is dropped (sharp
-//! cone rims, flat cones).
-//!
-//! ## Region
-//!
-//! [`SamplingOptions::region`] restricts the samples to an axis-aligned box of the local frame
-//! (for large meshes and heightfields, only the triangles near it are processed). Samples outside
-//! the box are dropped; pad it by the kernel support if fluid near its border must feel the wall.
+//! Boundary samples of any Parry shape: see [`sample_shape`].
 
 use super::SAMPLE_INSET;
 use crate::error::{SphError, SphResult};
@@ -122,13 +50,83 @@ impl SamplingOptions {
     }
 }
 
-/// Samples `shape`'s boundary: points in its local frame, `options.inset` behind its wetted
-/// surface and about `options.spacing` apart (see the [module docs](self)).
+/// Samples `shape`'s boundary: points in the shape's local frame, one layer `options.inset`
+/// behind the wetted surface (by default [`SAMPLE_INSET`]` * spacing`, see the
+/// [`boundary`](super) module docs), about `options.spacing` apart, ready for
+/// [`BoundarySamples::from_points`](super::BoundarySamples::from_points). Sample a collider once
+/// and reuse the points.
 ///
 /// Errors name the offending field: `sampling.spacing` (not positive and finite, or so small the
 /// shape would need more than 20 million samples), `sampling.inset` (negative or not finite),
 /// `sampling.region` (not finite, `min > max`, or missing for a half-space) and `shape` (a shape
 /// without an inside to sample: segment, polyline, voxels, round triangle, custom shapes).
+///
+/// # Where the samples lie
+///
+/// For a closed solid the samples lie on its *inset surface*: the points inside the solid at
+/// distance `inset` from its surface. For a cuboid it is the cuboid shrunk by `inset`, for a ball
+/// of radius `r` the sphere of radius `r - inset`; behind a concave edge of a mesh it is a circular
+/// arc of radius `inset` around the edge. For an open surface (a triangle mesh with boundary
+/// edges, a heightfield, a triangle, a half-space) "inside" is the side opposite the face normals
+/// (below a heightfield) and the samples lie `inset` behind the faces, up to the open border.
+/// A closed mesh is taken as outward-facing; if its triangles all face inward (negative signed
+/// volume) it is flipped first.
+///
+/// # How
+///
+/// - **Cuboid**: a lattice on the faces of the shrunk box, as
+///   [`box_tank_samples`](super::box_tank_samples), each point once (edges and corners shared);
+///   each axis has `round(length / spacing)` steps.
+/// - **Ball, capsule, cylinder, cone, round cylinder, round cone**: the inset surface is a surface
+///   of revolution. Its profile curve (lines and arcs) is split into runs at its sharp corners;
+///   each run is sampled at equal arc-length steps close to the spacing (a run from a corner to
+///   the axis, such as a disk, is stepped from the corner), and each node becomes a ring of
+///   `round(2 pi rho / spacing)` points. Points are exactly on the inset surface.
+/// - **Convex polyhedron, triangle mesh, heightfield, triangle, half-space, round cuboid, round
+///   convex polyhedron**: the inset surface is the level set "signed distance to a triangle mesh
+///   `= -inset`" (for round shapes: distance to the inner shape `= border_radius - inset`).
+///   Candidates (about 11 per spacing²) come from seeds: a jittered lattice on every face,
+///   offset along its normal, and fans of directions around every edge and vertex (the arcs and
+///   patches behind concave edges and corners). A seed is kept only where the surface point it
+///   came from is the closest one, so the kept candidates partition the inset surface and their
+///   areas add up to its area. A Poisson-disk selection of as many samples as that area holds
+///   spacing² is relaxed by 20 iterations of repulsion between neighbours, each move projected
+///   back onto the level set with exact point-to-mesh projections (and a final exact projection
+///   of every sample). Then samples closer than 0.81 spacing are thinned out, every candidate
+///   farther than 0.85 spacing from all samples becomes one, and isolated samples (nearest
+///   neighbour beyond 1.25 spacing, as in sharp corners of an open border) get a neighbour or
+///   move closer to one. This costs about 30 to 100 µs per sample on one core (the projections
+///   and the relaxation run in parallel with rayon).
+/// - **Compound**: each part is sampled in its own frame and moved by its pose. A sample is
+///   dropped if the surface point it stands behind is covered by another part (the surface is
+///   inside the union there: overlaps, touching faces), and a sample closer than 0.82 spacing to
+///   a sample of an earlier part is dropped (coplanar faces of parts side by side). The arcs that
+///   the union's inset surface has at concave junctions between parts are not filled. A mesh part
+///   covers others only if it has pseudo-normals ([`TriMeshFlags::ORIENTED`]).
+///
+/// Nearest neighbours are 0.8 to 1.3 spacings away (structured samplers: at least 0.82 along
+/// every row and ring; meshes: at least 0.81, about 0.97 on average), and there is about one
+/// sample per spacing² of inset surface. The structured samplers take well under a millisecond
+/// for 10 000 samples. The output is deterministic (fixed-seed hashes; the parallel parts
+/// collect in order).
+///
+/// # Thin shapes
+///
+/// Where two opposite layers of samples would be closer than 0.82 spacing (including shapes
+/// thinner than `2 * inset`, whose inset surface does not exist there), they merge into one layer
+/// midway: a thin cuboid gets a single mid-plane, a thin cylinder a mid-disk or an axis line, a
+/// thin capsule or a needle cone its axis, a small ball its centre, a cone thinner than
+/// `2 * inset` its incentre, and a thin part of a mesh bounded by two opposite faces (a plate) its
+/// mid-sheet. Those samples are less than `inset` behind the surface. Parts of a mesh thinner
+/// than `2 * inset` without two opposite faces (a thin wedge's edge, a spike) get no samples.
+/// Along curved profiles, a node closer than 0.82 spacing to an earlier one is dropped (sharp
+/// cone rims, flat cones).
+///
+/// # Region
+///
+/// [`SamplingOptions::region`] restricts the samples to an axis-aligned box of the local frame
+/// (for large meshes and heightfields, only the triangles near it are processed). Samples outside
+/// the box are dropped; pad it by the kernel support if fluid near its border must feel the wall.
 pub fn sample_shape(shape: &dyn Shape, options: &SamplingOptions) -> SphResult<Vec<Vector>> {
     let params = Params::new(options)?;
     let mut out = Vec::new();
