@@ -1036,9 +1036,11 @@ impl FluidWorld {
             // entries that fell asleep still sit in the active set (their lists are indexed by
             // position); once they are the majority, drop them and rebuild the lists of the
             // rest, so that the passes never iterate a mostly sleeping set
-            let live = self.counts.awake + self.counts.intermediate - self.newcomers.len().min(
-                self.counts.awake + self.counts.intermediate,
-            );
+            let live = self.counts.awake + self.counts.intermediate
+                - self
+                    .newcomers
+                    .len()
+                    .min(self.counts.awake + self.counts.intermediate);
             let departed = self.active.len().saturating_sub(live);
             if departed > self.active.len() / 2 + 64 {
                 let p = &self.particles;
