@@ -438,25 +438,7 @@ impl FluidWorld {
         inner_max: Vector,
         options: BoundaryOptions,
     ) -> SphResult<BoundaryHandle> {
-        if !inner_min.is_finite() {
-            return Err(SphError::invalid(
-                "tank.inner_min",
-                format!("must be finite, got {inner_min:?}"),
-            ));
-        }
-        if !inner_max.is_finite() {
-            return Err(SphError::invalid(
-                "tank.inner_max",
-                format!("must be finite, got {inner_max:?}"),
-            ));
-        }
-        let ext = inner_max - inner_min;
-        if ext.min_element() <= 0.0 {
-            return Err(SphError::invalid(
-                "tank.inner_max",
-                format!("inner_max must exceed inner_min along every axis, got extent {ext:?}"),
-            ));
-        }
+        self.check_box("tank", inner_min, inner_max)?;
         let s = self.fluid.spacing;
         let samples = BoundarySamples::from_points(box_tank_samples(inner_min, inner_max, s), s);
         self.add_boundary(samples, Pose::IDENTITY, options)
