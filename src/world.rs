@@ -580,16 +580,34 @@ impl FluidWorld {
 
     /// Sets a particle's velocity. The value is not checked here: a non-finite velocity is
     /// reported by the next step as [`SphError::NonFinite`].
+    ///
+    /// With sleeping on, a particle that is not Awake is woken (it joins the active set at the
+    /// next step), so that a kick is never lost on a sleeping particle.
     pub fn set_velocity(&mut self, id: u32, velocity: Vector) -> SphResult<()> {
         let i = self.index(id)?;
         self.particles.rows[i].set_vel(velocity);
+        self.wake(i);
         Ok(())
     }
 
-    /// Sets a particle's position (checked by the next step, as [`FluidWorld::set_velocity`]).
+    /// Makes slot `i` Awake (with sleeping on) and has it join the active set at the next step.
+    fn wake(&mut self, i: usize) {
+        if self.sleep != SleepMode::Off && self.particles.state[i] != ParticleState::Awake as u8 {
+            self.particles.state[i] = ParticleState::Awake as u8;
+            if !self.particles.sleep.timer.is_empty() {
+                self.particles.sleep.timer[i] = 0.0;
+            }
+            self.pending.push(self.particles.id[i]);
+            self.lists_valid = false;
+        }
+    }
+
+    /// Sets a particle's position (checked by the next step, and woken, as
+    /// [`FluidWorld::set_velocity`]).
     pub fn set_position(&mut self, id: u32, position: Vector) -> SphResult<()> {
         let i = self.index(id)?;
         self.particles.rows[i].set_pos(position);
+        self.wake(i);
         self.lists_valid = false;
         Ok(())
     }

@@ -329,3 +329,71 @@ fn classify_cube(speed: f32, flood: bool) {
         assert_eq!(st(deep), ParticleState::Asleep, "deep and still");
     }
 }
+
+/// Adaptive classification on a hand-built configuration: a small pool asleep as a whole (its
+/// free surface included, which the paper's criterion would keep awake), then one surface
+/// particle kicked: it is Awake, its neighbours Intermediate, a particle deep and still and the
+/// far surface stay Asleep.
+#[test]
+fn classification_adaptive_mode() {
+    let s = 0.025;
+    let mut w = pool(
+        s,
+        Vector::new(0.5, 0.4, 0.5),
+        0.2,
+        SleepMode::Adaptive(AdaptiveSleep::default()),
+    );
+    settle_to_sleep(&mut w, 0.5, 6.0);
+    let top = w
+        .particles()
+        .map(|p| p.position.y)
+        .fold(f32::NEG_INFINITY, f32::max);
+    let nearest = |target: Vector| {
+        w.particles()
+            .min_by(|a, b| {
+                (a.position - target)
+                    .length()
+                    .total_cmp(&(b.position - target).length())
+            })
+            .expect("particles")
+    };
+    let kicked = nearest(Vector::new(0.25, top, 0.25));
+    let beside = nearest(kicked.position + Vector::new(s, 0.0, 0.0));
+    let deep = nearest(Vector::new(0.25, 0.03, 0.25));
+    let far_surface = nearest(Vector::new(0.05, top, 0.05));
+    assert_eq!(
+        far_surface.state,
+        ParticleState::Asleep,
+        "a quiet surface sleeps"
+    );
+    // between wake_speed (0.1 sqrt(g s)) and flood_speed (0.2 sqrt(g s)): Awake, no flood
+    let kick = 0.15 * (9.81f32 * s).sqrt();
+    w.set_velocity(kicked.id, Vector::new(0.0, kick, 0.0))
+        .expect("id");
+    w.substep(1e-4).expect("step");
+    w.substep(1e-4).expect("step");
+    let st = |id| w.particle(id).expect("live").state;
+    println!(
+        "kicked {:?}, beside it {:?}, deep {:?}, far surface {:?}",
+        st(kicked.id),
+        st(beside.id),
+        st(deep.id),
+        st(far_surface.id)
+    );
+    assert_eq!(
+        st(kicked.id),
+        ParticleState::Awake,
+        "speed above wake_speed"
+    );
+    assert_eq!(
+        st(beside.id),
+        ParticleState::Intermediate,
+        "neighbour of an Awake one"
+    );
+    assert_eq!(st(deep.id), ParticleState::Asleep, "deep and still");
+    assert_eq!(
+        st(far_surface.id),
+        ParticleState::Asleep,
+        "far, quiet surface"
+    );
+}
