@@ -4,6 +4,11 @@ use crate::error::SphResult;
 use crate::math::Vector;
 use crate::world::{BoundaryOptions, FluidWorld, FluidWorldBuilder};
 
+/// Spacing that puts about `particles` particles on a lattice filling a block of size `block`.
+fn spacing_for(block: Vector, particles: usize) -> f32 {
+    (block.x * block.y * block.z / particles.max(1) as f32).cbrt()
+}
+
 /// A dam break in a box tank, fluid only: a block of water `0.5 × 0.5 m` of floor
 /// (x × z, z scaled to `0.4 m` width) and `0.5 m` high against the back wall of a tank
 /// `1.6 m` long, `0.4 m` wide and `0.8 m` high. The spacing is chosen so that the block holds
@@ -22,8 +27,7 @@ impl DamBreak {
 
     /// Spacing that puts about `particles` particles in the block.
     pub fn spacing(&self) -> f32 {
-        let v = Self::WATER.x * Self::WATER.y * Self::WATER.z;
-        (v / self.particles.max(1) as f32).cbrt()
+        spacing_for(Self::WATER, self.particles)
     }
 
     /// Builds the world from a builder (whose spacing is overridden).
@@ -58,8 +62,7 @@ impl CornerDamBreak {
 
     /// Spacing that puts about `particles` particles in the block.
     pub fn spacing(&self) -> f32 {
-        let v = Self::WATER.x * Self::WATER.y * Self::WATER.z;
-        (v / self.particles.max(1) as f32).cbrt()
+        spacing_for(Self::WATER, self.particles)
     }
 
     /// Builds the world from a builder (whose spacing is overridden).
@@ -109,7 +112,10 @@ impl SettledPool {
 
     /// Spacing that puts about `particles` particles in the pool.
     pub fn spacing(&self) -> f32 {
-        (Self::SIDE * Self::SIDE * Self::DEPTH / self.particles.max(1) as f32).cbrt()
+        spacing_for(
+            Vector::new(Self::SIDE, Self::DEPTH, Self::SIDE),
+            self.particles,
+        )
     }
 
     /// Builds the world from a builder (whose spacing is overridden).
