@@ -147,6 +147,7 @@ impl FluidWorldBuilder {
             pending: Vec::new(),
             newcomers: Vec::new(),
             found: Vec::new(),
+            outside: Vec::new(),
             needs_compaction: true,
             counts: Counts::default(),
             last_dt: 0.0,
@@ -216,6 +217,9 @@ pub struct FluidWorld {
     pending: Vec<u32>,
     newcomers: Vec<u32>,
     found: Vec<Vec<u32>>,
+    /// Per active entry: whether its fluid list reaches a particle outside the active set
+    /// (`sleep::lists_reach_outside`; sleeping only).
+    outside: Vec<bool>,
     /// The next rebuild re-sorts everything (first step, particles added or removed).
     needs_compaction: bool,
     counts: Counts,
@@ -700,7 +704,10 @@ impl FluidWorld {
     fn in_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
         match self.pool.clone() {
             Some(pool) => pool.install(|| f(self)),
-            None => f(self),
+            // on a worker of the global pool this runs in place; from any other thread it moves
+            // the whole step onto one worker, so that the step's parallel passes do not each
+            // hand work over from a foreign thread
+            None => rayon::scope(|_| f(self)),
         }
     }
 
@@ -961,6 +968,24 @@ impl FluidWorld {
             self.fluid.spacing,
             simd,
         );
+        if self.sleep != SleepMode::Off {
+            let p = &self.particles;
+            let live_active = self
+                .active
+                .iter()
+                .filter(|&&i| p.state[i as usize] != DEAD)
+                .count();
+            let all_listed = live_active == p.len() - self.n_dead;
+            sleep::lists_reach_outside(
+                &self.lists,
+                &self.active,
+                from,
+                &p.state,
+                &p.flags,
+                all_listed,
+                &mut self.outside,
+            );
+        }
     }
 
     fn eqs(&self, c_s: f32) -> Eqs {
@@ -1006,6 +1031,7 @@ impl FluidWorld {
                 &mut self.particles,
                 &self.lists,
                 &self.active,
+                &self.outside,
                 &self.sleep,
                 scales,
                 self.last_dt,

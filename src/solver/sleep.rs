@@ -49,25 +49,36 @@ const ASLEEP: u8 = ParticleState::Asleep as u8;
 const FLOODED: u8 = 8;
 
 /// Classifies the active particles and their neighbours. `dt` is the last step's time step
-/// (for the adaptive hysteresis). Newcomers are appended to `newcomers` (sorted, unique).
+/// (for the adaptive hysteresis). `outside[k]` says whether the list of the active entry at
+/// position `k` may hold a particle outside the active set (see [`lists_reach_outside`]).
+/// Newcomers are appended to `newcomers` (sorted, unique).
+///
+/// The marks are pulled where they can be: an active particle that is not Awake by its own
+/// criteria looks through its own list for a flooding or an Awake neighbour. Only the Awake
+/// particles whose lists reach outside the active set push marks, onto those outside
+/// particles. So the neighbour lists walked each step are those of the Intermediate particles
+/// and of the Awake frontier, not those of every Awake particle.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn classify(
     p: &mut FluidParticles,
     lists: &NeighborLists,
     active: &[u32],
+    outside: &[bool],
     mode: &SleepMode,
     sc: Scales,
     dt: f32,
     newcomers: &mut Vec<u32>,
     found: &mut Vec<Vec<u32>>,
 ) -> Counts {
+    debug_assert_eq!(outside.len(), active.len());
     let nchunks = active.len().div_ceil(CHUNK);
     found.resize_with(nchunks, Vec::new);
     for f in found.iter_mut() {
         f.clear();
     }
     let sgs = sc.g * sc.spacing;
-    // 1. criteria and flood fill
+    // 1. criteria: each active particle marks itself (no other thread writes an active
+    // particle's flags in this pass, so plain loads and stores do)
     {
         let rows = &p.rows;
         let state = &p.state;
@@ -78,86 +89,76 @@ pub(crate) fn classify(
         let p_ref = &p.sleep.p_ref;
         let d_ref = &p.sleep.d_ref;
         let timer = super::wcsph::Scatter::new(&mut p.sleep.timer);
-        active
-            .par_chunks(CHUNK)
-            .zip(found.par_iter_mut())
-            .enumerate()
-            .for_each(|(c, (ids, fnd))| {
-                for (k, &i) in ids.iter().enumerate() {
-                    let i = i as usize;
-                    let st = state[i];
-                    if st > INTER {
-                        continue;
-                    }
-                    let v2 = rows[i].vel().length_squared();
-                    let (awake, flood) = match mode {
-                        SleepMode::Off => (true, false),
-                        SleepMode::Paper(t) => {
-                            // e / (m g s) = v^2 / (2 g s)
-                            let e = 0.5 * v2 / sgs;
-                            let awake = e >= t.energy
-                                || pressure[i] >= t.pressure * sc.rho0 * sgs
-                                || d[i] >= t.surface_distance * sc.spacing;
-                            (awake, awake && e >= t.flood_energy)
-                        }
-                        SleepMode::Adaptive(t) => {
-                            let speed = v2.sqrt() / sgs.sqrt();
-                            if st == AWAKE {
-                                // SAFETY: `active` names each slot once.
-                                let tm = unsafe { timer.get(i) };
-                                if speed >= t.wake_speed {
-                                    *tm = 0.0;
-                                } else if speed < t.sleep_speed {
-                                    *tm += dt;
-                                }
-                                let awake = speed >= t.wake_speed || *tm < t.time_until_sleep;
-                                (awake, speed >= t.flood_speed)
-                            } else {
-                                // SAFETY: as above. For a particle that is not Awake the
-                                // timer slot holds its density when it stopped
-                                let rho_ref = unsafe { *timer.get(i) };
-                                let lost = density[i] < rho_ref * (1.0 - t.density_loss);
-                                let dp = (pressure[i] - p_ref[i]).abs();
-                                // d_ref is NaN until the first density pass after stopping
-                                let dd = if d_ref[i].is_nan() {
-                                    0.0
-                                } else {
-                                    (d[i] - d_ref[i]).abs()
-                                };
-                                let awake = lost
-                                    || dp >= t.pressure_change * sc.rho0 * sgs
-                                    || dd >= t.surface_change * sc.spacing;
-                                (awake, false)
-                            }
-                        }
-                    };
-                    if !awake {
-                        continue;
-                    }
-                    if flood {
-                        // its neighbours all get MARK_AWAKE here, so the second pass (which
-                        // would only mark them MARK_NEAR) skips it
-                        flags[i].fetch_or(flag::MARK_AWAKE | FLOODED, Ordering::Relaxed);
-                        mark_neighbours(
-                            lists,
-                            c * CHUNK + k,
-                            i,
-                            rows,
-                            state,
-                            flags,
-                            sc,
-                            flag::MARK_AWAKE,
-                            fnd,
-                        );
-                    } else {
-                        flags[i].fetch_or(flag::MARK_AWAKE, Ordering::Relaxed);
-                    }
+        active.par_chunks(CHUNK).for_each(|ids| {
+            for &i in ids {
+                let i = i as usize;
+                let st = state[i];
+                if st > INTER {
+                    continue;
                 }
-            });
+                let v2 = rows[i].vel().length_squared();
+                let (awake, flood) = match mode {
+                    SleepMode::Off => (true, false),
+                    SleepMode::Paper(t) => {
+                        // e / (m g s) = v^2 / (2 g s)
+                        let e = 0.5 * v2 / sgs;
+                        let awake = e >= t.energy
+                            || pressure[i] >= t.pressure * sc.rho0 * sgs
+                            || d[i] >= t.surface_distance * sc.spacing;
+                        (awake, awake && e >= t.flood_energy)
+                    }
+                    SleepMode::Adaptive(t) => {
+                        let speed = v2.sqrt() / sgs.sqrt();
+                        if st == AWAKE {
+                            // SAFETY: `active` names each slot once.
+                            let tm = unsafe { timer.get(i) };
+                            if speed >= t.wake_speed {
+                                *tm = 0.0;
+                            } else if speed < t.sleep_speed {
+                                *tm += dt;
+                            }
+                            let awake = speed >= t.wake_speed || *tm < t.time_until_sleep;
+                            (awake, speed >= t.flood_speed)
+                        } else {
+                            // SAFETY: as above. For a particle that is not Awake the
+                            // timer slot holds its density when it stopped
+                            let rho_ref = unsafe { *timer.get(i) };
+                            let lost = density[i] < rho_ref * (1.0 - t.density_loss);
+                            let dp = (pressure[i] - p_ref[i]).abs();
+                            // d_ref is NaN until the first density pass after stopping
+                            let dd = if d_ref[i].is_nan() {
+                                0.0
+                            } else {
+                                (d[i] - d_ref[i]).abs()
+                            };
+                            let awake = lost
+                                || dp >= t.pressure_change * sc.rho0 * sgs
+                                || dd >= t.surface_change * sc.spacing;
+                            (awake, false)
+                        }
+                    }
+                };
+                if awake {
+                    let bits = if flood {
+                        flag::MARK_AWAKE | FLOODED
+                    } else {
+                        flag::MARK_AWAKE
+                    };
+                    let f = flags[i].load(Ordering::Relaxed);
+                    flags[i].store(f | bits, Ordering::Relaxed);
+                }
+            }
+        });
     }
-    // neighbours of Awake particles are (at least) Intermediate; a second pass, so that the
-    // Awake marks are all set and most checks end at a plain load
-    {
+    // 2. the flood fill (an Awake particle above the flood threshold makes its neighbours
+    // Awake), then 3. the neighbours of Awake particles are (at least) Intermediate. Each is
+    // one pass: active particles pull the mark from their own lists; Awake particles whose
+    // lists reach outside the active set push it onto the outside particles. A pass reads only
+    // marks the passes before it made final.
+    for (pull_from, bit) in [
+        (FLOODED, flag::MARK_AWAKE),
+        (flag::MARK_AWAKE, flag::MARK_NEAR),
+    ] {
         let rows = &p.rows;
         let state = &p.state;
         let flags = &p.flags;
@@ -168,25 +169,27 @@ pub(crate) fn classify(
             .for_each(|(c, (ids, fnd))| {
                 for (k, &i) in ids.iter().enumerate() {
                     let i = i as usize;
-                    // only Awake particles mark; one that flooded has marked its neighbours
-                    // Awake already
-                    if state[i] == DEAD
-                        || flags[i].load(Ordering::Relaxed) & (flag::MARK_AWAKE | FLOODED)
-                            != flag::MARK_AWAKE
-                    {
+                    let pos = c * CHUNK + k;
+                    if state[i] == DEAD {
                         continue;
                     }
-                    mark_neighbours(
-                        lists,
-                        c * CHUNK + k,
-                        i,
-                        rows,
-                        state,
-                        flags,
-                        sc,
-                        flag::MARK_NEAR,
-                        fnd,
-                    );
+                    let f = flags[i].load(Ordering::Relaxed);
+                    if f & flag::MARK_AWAKE == 0 {
+                        if pulls(lists, pos, i, rows, flags, sc, pull_from) {
+                            flags[i].store(f | bit, Ordering::Relaxed);
+                        }
+                    } else if outside[pos] {
+                        // a flooding particle pushed Awake marks in the first pass; the
+                        // Intermediate marks of the second would add nothing
+                        let pushes = if bit == flag::MARK_AWAKE {
+                            f & FLOODED != 0
+                        } else {
+                            f & FLOODED == 0
+                        };
+                        if pushes {
+                            push_outside(lists, pos, i, rows, state, flags, sc, bit, fnd);
+                        }
+                    }
                 }
             });
     }
@@ -195,7 +198,7 @@ pub(crate) fn classify(
         newcomers.extend_from_slice(f);
     }
     newcomers.sort_unstable();
-    // 3. apply the marks to the active set and the newcomers
+    // 4. apply the marks to the active set and the newcomers
     let FluidParticles {
         rows,
         state,
@@ -221,7 +224,9 @@ pub(crate) fn classify(
             if old == DEAD {
                 return (0, 0);
             }
-            let f = flags[i].fetch_and(flag::LISTED, Ordering::Relaxed);
+            // one writer per slot in this pass
+            let f = flags[i].load(Ordering::Relaxed);
+            flags[i].store(f & flag::LISTED, Ordering::Relaxed);
             let new = if f & flag::MARK_AWAKE != 0 {
                 AWAKE
             } else if f & flag::MARK_NEAR != 0 {
@@ -265,11 +270,33 @@ pub(crate) fn classify(
     }
 }
 
+/// Whether a fluid neighbour within the support of the active entry at `pos` (slot `i`)
+/// carries `bit`.
+#[inline(always)]
+fn pulls(
+    lists: &NeighborLists,
+    pos: usize,
+    i: usize,
+    rows: &[crate::fluid::Row],
+    flags: &[std::sync::atomic::AtomicU8],
+    sc: Scales,
+    bit: u8,
+) -> bool {
+    let (fl, _) = lists.of(pos);
+    let x = rows[i].pos();
+    fl.iter().any(|&j| {
+        let j = j as usize;
+        flags[j].load(Ordering::Relaxed) & bit != 0
+            && (rows[j].pos() - x).length_squared() < sc.support2
+    })
+}
+
 /// Sets `bit` on the fluid neighbours (within the support) of the active entry at `pos`
-/// (slot `i`); neighbours reached for the first time go to `found`.
+/// (slot `i`) that are outside the active set; those reached for the first time go to
+/// `found`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn mark_neighbours(
+fn push_outside(
     lists: &NeighborLists,
     pos: usize,
     i: usize,
@@ -280,13 +307,13 @@ fn mark_neighbours(
     bit: u8,
     found: &mut Vec<u32>,
 ) {
-    let seen = flag::MARK_AWAKE | bit;
+    let skip = flag::LISTED | flag::MARK_AWAKE | bit;
     let (fl, _) = lists.of(pos);
     let x = rows[i].pos();
     for &j in fl {
         let j = j as usize;
-        // cheap checks first: most neighbours are marked already
-        if flags[j].load(Ordering::Relaxed) & seen != 0
+        // cheap checks first: most neighbours are listed or marked already
+        if flags[j].load(Ordering::Relaxed) & skip != 0
             || state[j] == DEAD
             || (rows[j].pos() - x).length_squared() >= sc.support2
         {
@@ -297,4 +324,37 @@ fn mark_neighbours(
             found.push(j as u32);
         }
     }
+}
+
+/// For the active entries at positions `from..` (from the start of `from`'s chunk), whether
+/// their fluid lists hold a live particle outside the active set (without the `LISTED` flag).
+/// Only those entries push marks in [`classify`]. Entries that join the active set later can
+/// only make a `true` stale (harmless: the push finds nothing); an entry that leaves the set
+/// happens only at a rebuild of every list, which recomputes all of this.
+pub(crate) fn lists_reach_outside(
+    lists: &NeighborLists,
+    active: &[u32],
+    from: usize,
+    state: &[u8],
+    flags: &[std::sync::atomic::AtomicU8],
+    all_listed: bool,
+    outside: &mut Vec<bool>,
+) {
+    outside.resize(active.len(), false);
+    let start = from / CHUNK * CHUNK;
+    let tail = &mut outside[start..];
+    if all_listed {
+        tail.fill(false);
+        return;
+    }
+    tail.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
+        let base = start + c * CHUNK;
+        for (k, o) in out.iter_mut().enumerate() {
+            let (fl, _) = lists.of(base + k);
+            *o = fl.iter().any(|&j| {
+                flags[j as usize].load(Ordering::Relaxed) & flag::LISTED == 0
+                    && state[j as usize] != DEAD
+            });
+        }
+    });
 }
