@@ -9,7 +9,7 @@
 //! Arguments: particles, simulated seconds, mode (`off`, `paper`, `adaptive`), output file, then
 //! `key=value` overrides of the defaults: paper `E`, `P`, `D`, `FE` (flood energy); adaptive `w`
 //! (wake speed), `s` (sleep speed), `T` (time until sleep), `dp` (pressure change), `dd` (surface
-//! change), `F` (flood speed); `jitter` (spacings). Runs on `RAYON_NUM_THREADS` threads.
+//! change), `F` (flood speed), `dl` (density loss); `jitter` (spacings). Runs on `RAYON_NUM_THREADS` threads.
 
 use sleepy_sph::{AdaptiveSleep, PaperSleep, SleepMode, SolverParams};
 
@@ -41,6 +41,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "dp" => ad.pressure_change = v,
             "dd" => ad.surface_change = v,
             "F" => ad.flood_speed = v,
+            "dl" => ad.density_loss = v,
             "jitter" => jitter = v,
             _ => return Err(format!("unknown threshold {k:?}").into()),
         }

@@ -402,3 +402,131 @@ fn classification_adaptive_mode() {
         "far, quiet surface"
     );
 }
+
+/// Algorithm 2's invariants, checked on a sleeping corner dam break against a brute-force
+/// neighbour search (a hash of support-sized cells) after every 10th step:
+///
+/// - no particle is Asleep within the support of a particle that is Awake and was Awake at the
+///   step before (such a particle had a neighbour list at the classification, so its
+///   neighbours cannot have been missed; a particle woken by the flood fill this step marks its
+///   neighbours from the next step on, DESIGN §3);
+/// - every Intermediate particle has an Awake particle within its support.
+///
+/// Distances are taken after the step's integration, so each side gets the margin
+/// `2 max_speed dt` the particles can have moved since the classification. At least five of the
+/// checks must see 100 or more Awake and 100 or more Asleep particles together.
+#[test]
+fn classification_invariants() {
+    use sleepy_sph::scenes::CornerDamBreak;
+    use std::collections::HashMap;
+    for (sleep, until) in [
+        (SleepMode::Adaptive(AdaptiveSleep::default()), 3.5),
+        (SleepMode::Paper(PaperSleep::default()), 1.0),
+    ] {
+        let scene = CornerDamBreak {
+            particles: 3000,
+            jitter: 0.0,
+        };
+        let mut world = scene
+            .build(FluidWorld::builder().sleep(sleep))
+            .expect("scene");
+        let support = world.kernel().support();
+        let mut was_awake: HashMap<u32, bool> = HashMap::new();
+        let (mut checks, mut mixed, mut pairs) = (0, 0, 0u64);
+        while world.time() < until {
+            let s = world.substep(1.0).expect("step");
+            if world.steps() % 10 != 0 {
+                was_awake = world
+                    .particles()
+                    .map(|p| (p.id, p.state == ParticleState::Awake))
+                    .collect();
+                continue;
+            }
+            let margin = 2.0 * s.max_speed * s.dt + 1e-6;
+            let ps: Vec<_> = world.particles().collect();
+            // cells at least as large as the largest distance asked for: the 27 around a
+            // particle's own cell hold all its candidates
+            let size = support + margin;
+            let cell = |x: Vector| {
+                [
+                    (x.x / size).floor() as i32,
+                    (x.y / size).floor() as i32,
+                    (x.z / size).floor() as i32,
+                ]
+            };
+            let mut cells: HashMap<[i32; 3], Vec<usize>> = HashMap::new();
+            for (k, p) in ps.iter().enumerate() {
+                cells.entry(cell(p.position)).or_default().push(k);
+            }
+            let near = |k: usize, r: f32, f: &mut dyn FnMut(usize)| {
+                let c = cell(ps[k].position);
+                for dx in -1..=1 {
+                    for dy in -1..=1 {
+                        for dz in -1..=1 {
+                            let Some(v) = cells.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) else {
+                                continue;
+                            };
+                            for &j in v {
+                                if j != k && (ps[j].position - ps[k].position).length() < r {
+                                    f(j);
+                                }
+                            }
+                        }
+                    }
+                }
+            };
+            let (mut n_awake, mut n_asleep) = (0, 0);
+            for (k, p) in ps.iter().enumerate() {
+                match p.state {
+                    ParticleState::Awake => {
+                        n_awake += 1;
+                        if was_awake.get(&p.id) != Some(&true) {
+                            continue;
+                        }
+                        near(k, support - margin, &mut |j| {
+                            pairs += 1;
+                            assert_ne!(
+                                ps[j].state,
+                                ParticleState::Asleep,
+                                "{sleep:?}: particle {} asleep {} from Awake {} at t = {}",
+                                ps[j].id,
+                                (ps[j].position - p.position).length(),
+                                p.id,
+                                world.time()
+                            );
+                        });
+                    }
+                    ParticleState::Intermediate => {
+                        let mut found = false;
+                        near(k, support + margin, &mut |j| {
+                            found |= ps[j].state == ParticleState::Awake;
+                        });
+                        assert!(
+                            found,
+                            "{sleep:?}: Intermediate {} has no Awake neighbour at t = {}",
+                            p.id,
+                            world.time()
+                        );
+                    }
+                    ParticleState::Asleep => n_asleep += 1,
+                }
+            }
+            checks += 1;
+            // the check means something only where both states are plentiful
+            if n_awake >= 100 && n_asleep >= 100 {
+                mixed += 1;
+            }
+            was_awake = ps
+                .iter()
+                .map(|p| (p.id, p.state == ParticleState::Awake))
+                .collect();
+        }
+        println!(
+            "{sleep:?}: {checks} checks, {mixed} with 100 or more of each state, {pairs} pairs"
+        );
+        assert!(
+            mixed >= 5,
+            "{sleep:?}: only {mixed} of {checks} checks saw Awake and Asleep particles together"
+        );
+    }
+}

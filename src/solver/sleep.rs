@@ -77,6 +77,7 @@ pub(crate) fn classify(
         f.clear();
     }
     let sgs = sc.g * sc.spacing;
+    let any_flood;
     // 1. criteria: each active particle marks itself (no other thread writes an active
     // particle's flags in this pass, so plain loads and stores do)
     {
@@ -89,66 +90,72 @@ pub(crate) fn classify(
         let p_ref = &p.sleep.p_ref;
         let d_ref = &p.sleep.d_ref;
         let timer = super::wcsph::Scatter::new(&mut p.sleep.timer);
-        active.par_chunks(CHUNK).for_each(|ids| {
-            for &i in ids {
-                let i = i as usize;
-                let st = state[i];
-                if st > INTER {
-                    continue;
-                }
-                let v2 = rows[i].vel().length_squared();
-                let (awake, flood) = match mode {
-                    SleepMode::Off => (true, false),
-                    SleepMode::Paper(t) => {
-                        // e / (m g s) = v^2 / (2 g s)
-                        let e = 0.5 * v2 / sgs;
-                        let awake = e >= t.energy
-                            || pressure[i] >= t.pressure * sc.rho0 * sgs
-                            || d[i] >= t.surface_distance * sc.spacing;
-                        (awake, awake && e >= t.flood_energy)
+        any_flood = active
+            .par_chunks(CHUNK)
+            .map(|ids| {
+                let mut any_flood = false;
+                for &i in ids {
+                    let i = i as usize;
+                    let st = state[i];
+                    if st > INTER {
+                        continue;
                     }
-                    SleepMode::Adaptive(t) => {
-                        let speed = v2.sqrt() / sgs.sqrt();
-                        if st == AWAKE {
-                            // SAFETY: `active` names each slot once.
-                            let tm = unsafe { timer.get(i) };
-                            if speed >= t.wake_speed {
-                                *tm = 0.0;
-                            } else if speed < t.sleep_speed {
-                                *tm += dt;
-                            }
-                            let awake = speed >= t.wake_speed || *tm < t.time_until_sleep;
-                            (awake, speed >= t.flood_speed)
-                        } else {
-                            // SAFETY: as above. For a particle that is not Awake the
-                            // timer slot holds its density when it stopped
-                            let rho_ref = unsafe { *timer.get(i) };
-                            let lost = density[i] < rho_ref * (1.0 - t.density_loss);
-                            let dp = (pressure[i] - p_ref[i]).abs();
-                            // d_ref is NaN until the first density pass after stopping
-                            let dd = if d_ref[i].is_nan() {
-                                0.0
-                            } else {
-                                (d[i] - d_ref[i]).abs()
-                            };
-                            let awake = lost
-                                || dp >= t.pressure_change * sc.rho0 * sgs
-                                || dd >= t.surface_change * sc.spacing;
-                            (awake, false)
+                    let v2 = rows[i].vel().length_squared();
+                    let (awake, flood) = match mode {
+                        SleepMode::Off => (true, false),
+                        SleepMode::Paper(t) => {
+                            // e / (m g s) = v^2 / (2 g s)
+                            let e = 0.5 * v2 / sgs;
+                            let awake = e >= t.energy
+                                || pressure[i] >= t.pressure * sc.rho0 * sgs
+                                || d[i] >= t.surface_distance * sc.spacing;
+                            (awake, awake && e >= t.flood_energy)
                         }
-                    }
-                };
-                if awake {
-                    let bits = if flood {
-                        flag::MARK_AWAKE | FLOODED
-                    } else {
-                        flag::MARK_AWAKE
+                        SleepMode::Adaptive(t) => {
+                            let speed = v2.sqrt() / sgs.sqrt();
+                            if st == AWAKE {
+                                // SAFETY: `active` names each slot once.
+                                let tm = unsafe { timer.get(i) };
+                                if speed >= t.wake_speed {
+                                    *tm = 0.0;
+                                } else if speed < t.sleep_speed {
+                                    *tm += dt;
+                                }
+                                let awake = speed >= t.wake_speed || *tm < t.time_until_sleep;
+                                (awake, speed >= t.flood_speed)
+                            } else {
+                                // SAFETY: as above. For a particle that is not Awake the
+                                // timer slot holds its density when it stopped
+                                let rho_ref = unsafe { *timer.get(i) };
+                                let lost = density[i] < rho_ref * (1.0 - t.density_loss);
+                                let dp = (pressure[i] - p_ref[i]).abs();
+                                // d_ref is NaN until the first density pass after stopping
+                                let dd = if d_ref[i].is_nan() {
+                                    0.0
+                                } else {
+                                    (d[i] - d_ref[i]).abs()
+                                };
+                                let awake = lost
+                                    || dp >= t.pressure_change * sc.rho0 * sgs
+                                    || dd >= t.surface_change * sc.spacing;
+                                (awake, false)
+                            }
+                        }
                     };
-                    let f = flags[i].load(Ordering::Relaxed);
-                    flags[i].store(f | bits, Ordering::Relaxed);
+                    if awake {
+                        let bits = if flood {
+                            flag::MARK_AWAKE | FLOODED
+                        } else {
+                            flag::MARK_AWAKE
+                        };
+                        let f = flags[i].load(Ordering::Relaxed);
+                        flags[i].store(f | bits, Ordering::Relaxed);
+                        any_flood |= flood;
+                    }
                 }
-            }
-        });
+                any_flood
+            })
+            .reduce(|| false, |a, b| a | b);
     }
     // 2. the flood fill (an Awake particle above the flood threshold makes its neighbours
     // Awake), then 3. the neighbours of Awake particles are (at least) Intermediate. Each is
@@ -159,6 +166,10 @@ pub(crate) fn classify(
         (FLOODED, flag::MARK_AWAKE),
         (flag::MARK_AWAKE, flag::MARK_NEAR),
     ] {
+        if pull_from == FLOODED && !any_flood {
+            // no particle floods: this pass would find nothing
+            continue;
+        }
         let rows = &p.rows;
         let state = &p.state;
         let flags = &p.flags;

@@ -81,6 +81,12 @@ pub(crate) fn solid_pass<'s>(
                         continue;
                     };
                     let x = row.pos();
+                    // most particles tested are outside: for convex shapes and compounds of
+                    // them the containment test is cheaper than the projection and rejects
+                    // them (the projection says "inside" only for a point some part contains)
+                    if convex_parts(solid.shape) && !solid.shape.contains_point(&solid.pose, x) {
+                        continue;
+                    }
                     let proj = solid.shape.project_point(&solid.pose, x, false);
                     if !proj.is_inside {
                         continue;
@@ -107,4 +113,13 @@ pub(crate) fn solid_pass<'s>(
             (moved, max_move)
         })
         .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, a.1.max(b.1)))
+}
+
+/// Whether `shape` is convex or a compound of convex parts: then a point its projection calls
+/// inside is one `contains_point` accepts, so the latter can reject points first.
+fn convex_parts(shape: &dyn Shape) -> bool {
+    shape.is_convex()
+        || shape
+            .as_compound()
+            .is_some_and(|c| c.shapes().iter().all(|(_, s)| s.is_convex()))
 }
