@@ -42,7 +42,7 @@ def main():
     if floor:
         print("chaos floor at 1/2/4/6 s: " + " / ".join("%.2f" % f for f in floor)
               + "; bound " + " / ".join("%.2f" % b for b in bound))
-    print("| run | wall s | CPU s | speed-up (CPU) | awake (active) %% at 1 / 2 / 3 / 4 / 5 / 6 s | mean active | density error mean / max | height RMS vs off at 1 / 2 / 4 / 6 s | bound met? |")
+    print("| run | wall s | CPU s | speed-up (CPU) | awake (active) % at 1 / 2 / 3 / 4 / 5 / 6 s | mean active | density error mean / max | height RMS vs off at 1 / 2 / 4 / 6 s | bound met? |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     def row(name, r, e):
         act = sum(x[2] for x in r["awake_fraction"]) / len(r["awake_fraction"])
