@@ -55,7 +55,9 @@ fn guarded<T>(f: impl FnOnce() -> T) -> Option<T> {
 fn usage() -> ! {
     eprintln!(
         "usage: tensile_study [--jitter J] [none | clamp | rest K... | mean K...]\n\
-         without a mode: None, Clamp, the default Repulsive and sweeps of k for both references"
+         \x20      tensile_study --seeds FIRST LAST [none | clamp | rest K... | mean K...]\n\
+         without a mode: None, Clamp, the default Repulsive and sweeps of k for both references;\n\
+         with --seeds: close pairs of the dam break at 0.6, 0.8 and 1 s for each seed"
     );
     std::process::exit(2)
 }
@@ -69,6 +71,16 @@ fn main() {
         }
         jitter = args[1].parse().unwrap_or_else(|_| usage());
         args.drain(..2);
+    }
+    let mut seeds = None;
+    if args.first().map(String::as_str) == Some("--seeds") {
+        if args.len() < 3 {
+            usage();
+        }
+        let first: u64 = args[1].parse().unwrap_or_else(|_| usage());
+        let last: u64 = args[2].parse().unwrap_or_else(|_| usage());
+        seeds = Some(first..=last);
+        args.drain(..3);
     }
     let rest = |k| NegativePressure::Repulsive {
         k,
@@ -96,6 +108,10 @@ fn main() {
         }
         Some(_) => usage(),
     }
+    if let Some(seeds) = seeds {
+        seed_sweep(&modes, jitter, seeds);
+        return;
+    }
     println!(
         "dam break: {:?} particles in a {:?}-spacing open tank, spacing {} m, 1 s; blob: radius {} \
          spacings, zero gravity, c_s {} m/s, 1 s; jitter ±{jitter} spacing; Martin & Moyce as \
@@ -115,7 +131,7 @@ fn main() {
     for &np in &modes {
         let d = guarded(|| tensile::dam_break(np, jitter));
         let b = guarded(|| tensile::blob(np, jitter));
-        let m = guarded(|| tensile::martin_moyce_front(np));
+        let m = guarded(|| tensile::martin_moyce(np));
         eprintln!(
             "{:<22} dam {:.1} s, blob {:.1} s, M&M {:.1} s",
             name(np),
@@ -169,8 +185,8 @@ fn main() {
     for (np, _, _, m) in &runs {
         match m {
             Some(m) => {
-                let last = m.rows.last().map_or(f32::NAN, |r| r.2);
-                println!("{:<22} {:>6.3} {:>8.2}", name(*np), m.rms, last);
+                let last = m.fronts.last().map_or(f32::NAN, |r| r.2);
+                println!("{:<22} {:>6.3} {:>8.2}", name(*np), m.front_rms(), last);
             }
             None => println!("{:<22} {blown}", name(*np)),
         }
@@ -203,5 +219,35 @@ fn main() {
     }
     if let Some((_, _, Some(b), _)) = runs.first() {
         println!("{} blob particles", b.n);
+    }
+}
+
+/// Close pairs (< 0.5 spacing) of the dam break at the checkpoints of `tests/tensile.rs`, per
+/// seed, and their mean and standard deviation over seeds and checkpoints.
+fn seed_sweep(modes: &[NegativePressure], jitter: f32, seeds: std::ops::RangeInclusive<u64>) {
+    let checkpoints = tensile::CHECKPOINTS;
+    println!("dam break, jitter ±{jitter}, close pairs at t = {checkpoints:?} s per seed");
+    for &np in modes {
+        let mut all = Vec::new();
+        let mut cells = Vec::new();
+        for seed in seeds.clone() {
+            match guarded(|| tensile::dam_break_at(np, jitter, seed, &checkpoints)) {
+                Some((c, _)) => {
+                    let pairs: Vec<usize> = c.iter().map(|c| c.close_pairs).collect();
+                    all.extend(pairs.iter().map(|&p| p as f64));
+                    cells.push(format!("{seed}: {pairs:?}"));
+                }
+                None => cells.push(format!("{seed}: blew up")),
+            }
+        }
+        let n = all.len().max(1) as f64;
+        let mean = all.iter().sum::<f64>() / n;
+        let std = (all.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
+        println!(
+            "{:<22} mean {mean:.2} std {std:.2} max {:.0}  {}",
+            name(np),
+            all.iter().copied().fold(0.0, f64::max),
+            cells.join("  ")
+        );
     }
 }

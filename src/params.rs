@@ -108,6 +108,18 @@ pub enum NegativePressure {
     },
 }
 
+impl RepulsionReference {
+    /// The `k` calibrated for this reference (docs/tensile.md): 0.001 for the rest spacing
+    /// ([`NegativePressure::REPULSIVE`]), 1e-6 for the mean neighbour distance (whose factor
+    /// `(W(r) / W(dr))^4` is about 700 times larger in the bulk).
+    pub fn calibrated_k(self) -> f32 {
+        match self {
+            RepulsionReference::RestSpacing => 0.001,
+            RepulsionReference::MeanNeighborDistance => 1e-6,
+        }
+    }
+}
+
 impl NegativePressure {
     /// The calibrated repulsive force: `k = 0.001` with the rest-spacing reference. Measured
     /// (docs/tensile.md): the smallest `k` of the sweep (1e-4 to 1e-2) that leaves no pair

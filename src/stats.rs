@@ -53,6 +53,12 @@ pub struct StepStats {
     /// Particles the step processed (density and pressure): Awake + Intermediate. The work
     /// counter of the sleeping strategy.
     pub processed: usize,
+    /// Particles the solid pass put back out of a boundary object's solid in this step (the
+    /// safety net behind sampled boundaries: a fast splash particle that passed the samples).
+    pub solid_corrections: usize,
+    /// Particles still inside a solid after the solid pass (squeezed between two solids closer
+    /// than its stand-off); left where the last correction put them.
+    pub solid_unresolved: usize,
     /// Wall time per stage.
     pub times: StageTimes,
 }
@@ -73,6 +79,41 @@ pub struct FrameReport {
     pub dt_max: f32,
     /// How many substeps rebuilt the neighbour lists.
     pub neighbor_rebuilds: u32,
+    /// Particles put back out of solids, summed over the substeps
+    /// ([`StepStats::solid_corrections`]).
+    pub solid_corrections: u64,
+    /// Particles left inside a solid, summed over the substeps
+    /// ([`StepStats::solid_unresolved`]).
+    pub solid_unresolved: u64,
     /// Wall time per stage, summed over the substeps.
     pub times: StageTimes,
+}
+
+impl FrameReport {
+    /// The report of a frame that has taken no substep yet.
+    pub fn empty() -> Self {
+        Self {
+            substeps: 0,
+            simulated: 0.0,
+            reached_substep_cap: false,
+            dt_min: f32::INFINITY,
+            dt_max: 0.0,
+            neighbor_rebuilds: 0,
+            solid_corrections: 0,
+            solid_unresolved: 0,
+            times: StageTimes::default(),
+        }
+    }
+
+    /// Counts one more substep.
+    pub fn add(&mut self, s: &StepStats) {
+        self.substeps += 1;
+        self.simulated += s.dt as f64;
+        self.dt_min = self.dt_min.min(s.dt);
+        self.dt_max = self.dt_max.max(s.dt);
+        self.neighbor_rebuilds += s.rebuilt_neighbors as u32;
+        self.solid_corrections += s.solid_corrections as u64;
+        self.solid_unresolved += s.solid_unresolved as u64;
+        self.times.add(&s.times);
+    }
 }

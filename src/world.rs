@@ -162,6 +162,7 @@ impl FluidWorldBuilder {
             bv_max: 0.0,
             reactions: Vec::new(),
             reaction_scratch: Vec::new(),
+            solid_impulses: Vec::new(),
             centers: Vec::new(),
             walls: Default::default(),
             n_solids: 0,
@@ -241,6 +242,8 @@ pub struct FluidWorld {
     bv_max: f32,
     reactions: Vec<crate::solver::reaction::Wrench>,
     reaction_scratch: Vec<Vec<(u32, crate::solver::reaction::Wrench)>>,
+    /// Momentum the solid pass handed to each object in the last substep.
+    solid_impulses: Vec<crate::solver::reaction::Wrench>,
     centers: Vec<Vector>,
     walls: crate::boundary::WallWeights,
     /// Boundary objects with a solid (see `set_boundary_solid`).
@@ -722,15 +725,7 @@ impl FluidWorld {
                 format!("must be positive and finite, got {frame_dt}"),
             ));
         }
-        let mut report = FrameReport {
-            substeps: 0,
-            simulated: 0.0,
-            reached_substep_cap: false,
-            dt_min: f32::INFINITY,
-            dt_max: 0.0,
-            neighbor_rebuilds: 0,
-            times: StageTimes::default(),
-        };
+        let mut report = FrameReport::empty();
         let mut remaining = frame_dt as f64;
         // below this the remaining time is rounding noise
         let tiny = frame_dt as f64 * 1e-6;
@@ -740,13 +735,8 @@ impl FluidWorld {
                 break;
             }
             let s = self.substep(remaining as f32)?;
-            report.substeps += 1;
-            report.simulated += s.dt as f64;
+            report.add(&s);
             remaining -= s.dt as f64;
-            report.dt_min = report.dt_min.min(s.dt);
-            report.dt_max = report.dt_max.max(s.dt);
-            report.neighbor_rebuilds += s.rebuilt_neighbors as u32;
-            report.times.add(&s.times);
         }
         if report.substeps == 0 {
             report.dt_min = 0.0;
@@ -1154,7 +1144,6 @@ impl FluidWorld {
                 &mut self.reaction_scratch,
                 &mut self.reactions,
             );
-            self.store_boundary_forces();
         }
         let t3 = Instant::now();
         let a_max = self
@@ -1194,30 +1183,72 @@ impl FluidWorld {
         }
         self.v_max = v_max;
         self.drift += v_max * dt;
+        let mut solids = crate::solver::solids::SolidOutcome::default();
         if self.n_solids > 0 {
             let boundaries = &self.boundaries;
             let solid_of = |k: u32| {
                 boundaries[k as usize].as_ref().and_then(|b| {
-                    b.solid.as_ref().map(|shape| crate::solver::solids::Solid {
-                        shape: shape.as_ref(),
-                        pose: b.motion.pose,
-                        motion: b.motion,
+                    // the particles' positions are those at the end of the step: so is the
+                    // solid's (a moving solid would otherwise swallow what it sweeps over)
+                    b.solid.as_ref().map(|shape| {
+                        let motion = if b.moving {
+                            b.motion.advanced(dt)
+                        } else {
+                            b.motion
+                        };
+                        crate::solver::solids::Solid {
+                            shape: shape.as_ref(),
+                            pose: motion.pose,
+                            motion,
+                        }
                     })
                 })
             };
             let p = &mut self.particles;
-            let (_, max_move) = crate::solver::solids::solid_pass(
+            solids = crate::solver::solids::solid_pass(
                 &mut p.rows,
                 &self.brows,
-                &self.bowner,
+                &crate::solver::solids::SolidObjects {
+                    owner: &self.bowner,
+                    measure: &self.bmeasure,
+                    centers: &self.centers,
+                },
                 &solid_of,
                 &self.lists,
                 &self.active,
                 &p.state,
+                self.fluid.particle_mass(),
                 0.25 * self.fluid.spacing,
                 (crate::boundary::SAMPLE_INSET + 0.4) * self.fluid.spacing,
+                &mut self.reaction_scratch,
+                &mut self.solid_impulses,
             );
-            self.drift += max_move;
+            self.drift += solids.max_move;
+            if solids.moved > 0 && self.n_measured > 0 {
+                // the momentum the pass removed reaches the objects as a force over this step
+                let inv_dt = 1.0 / dt as f64;
+                for (r, j) in self.reactions.iter_mut().zip(&self.solid_impulses) {
+                    for (a, b) in r.iter_mut().zip(j) {
+                        *a += b * inv_dt;
+                    }
+                }
+            }
+            if solids.moved > 0 {
+                let p = &self.particles;
+                if let Some(&i) = self.active.iter().find(|&&i| {
+                    !(p.rows[i as usize].pos().is_finite() && p.rows[i as usize].vel().is_finite())
+                }) {
+                    return Err(SphError::NonFinite {
+                        id: p.id[i as usize],
+                        what: "got a non-finite position or velocity from the solid pass".into(),
+                        step: self.steps,
+                        time: self.time,
+                    });
+                }
+            }
+        }
+        if self.n_measured > 0 {
+            self.store_boundary_forces();
         }
         self.bv_max = 0.0;
         self.last_dt = dt;
@@ -1235,6 +1266,8 @@ impl FluidWorld {
             intermediate,
             asleep,
             processed: awake + intermediate,
+            solid_corrections: solids.moved,
+            solid_unresolved: solids.unresolved,
             times: StageTimes {
                 neighbors: (t1 - t0).as_secs_f64(),
                 density: (t2 - t1).as_secs_f64(),

@@ -112,12 +112,15 @@ fn leak_thin_wall() {
     let mut worst_through = 0;
     let mut max_x = f32::NEG_INFINITY;
     let mut substeps = 0;
+    let (mut corrections, mut unresolved) = (0u64, 0u64);
     for f in 0..100 {
         let r = coupling
             .step(&mut fluid, &mut physics, frame, &(), &())
             .unwrap();
         assert!(!r.fluid.reached_substep_cap);
         substeps += r.fluid.substeps;
+        corrections += r.fluid.solid_corrections;
+        unresolved += r.fluid.solid_unresolved;
         intrusions.check(f, &fluid, &physics);
         let through = fluid
             .particles()
@@ -131,7 +134,7 @@ fn leak_thin_wall() {
     }
     // the water must actually have hit the wall: its front came within a spacing of the face
     println!(
-        "leak_thin_wall: {} particles, {} boundary samples, {substeps} substeps, {:.1} s; front reached x = {max_x:.4} (wall face at {:.4}); most beyond the wall {worst_through}; wall is collider {}; inside colliders (collider: (most at one check, deepest (depth/spacing, rho/rho0, speed, position))): {:?}, first (frame, position): {:?}",
+        "leak_thin_wall: {} particles, {} boundary samples, {substeps} substeps, solid pass: {corrections} corrections, {unresolved} unresolved, {:.1} s; front reached x = {max_x:.4} (wall face at {:.4}); most beyond the wall {worst_through}; wall is collider {}; inside colliders (collider: (most at one check, deepest (depth/spacing, rho/rho0, speed, position))): {:?}, first (frame, position): {:?}",
         fluid.num_particles(),
         fluid.num_boundary_particles(),
         started.elapsed().as_secs_f64(),
@@ -145,6 +148,16 @@ fn leak_thin_wall() {
         "the water never reached the wall (front at {max_x})"
     );
     assert_eq!(worst_through, 0, "particles got through the wall");
+    // the solid pass is a safety net, not the wall: it put back 8 particles (AVX2 path) and 5
+    // (scalar path) in this run; twice the larger is the bound
+    assert_eq!(
+        unresolved, 0,
+        "particles left inside a solid by the solid pass"
+    );
+    assert!(
+        corrections <= 16,
+        "the solid pass put back {corrections} particles (measured 5-8): the samples stop less"
+    );
     assert_eq!(
         intrusions.most_in(wall.into_raw_parts().0),
         0,
@@ -213,12 +226,17 @@ fn leak_fast_ball() {
     let mut entry_speed = None;
     let mut min_y = f32::INFINITY;
     let mut substeps = 0;
+    let (mut corrections, mut unresolved) = (0u64, 0u64);
     let mut track = Vec::new();
     for f in 0..120 {
         let dir = physics.bodies[ball].linvel().normalize_or(Vector::NEG_Y);
         coupling
             .step(&mut fluid, &mut physics, frame, &(), &())
-            .map(|r| substeps += r.fluid.substeps)
+            .map(|r| {
+                substeps += r.fluid.substeps;
+                corrections += r.fluid.solid_corrections;
+                unresolved += r.fluid.solid_unresolved;
+            })
             .unwrap();
         let c = physics.bodies[ball].translation();
         let v = physics.bodies[ball].linvel();
@@ -246,7 +264,7 @@ fn leak_fast_ball() {
         })
         .count();
     println!(
-        "leak_fast_ball: {} particles, {} boundary samples, {substeps} substeps, {:.1} s; entry speed {:?} m/s, lowest centre y {min_y:.4} (floor contact at {r:.4}); ball is collider {}; inside colliders (collider: (most at one check, deepest (depth/spacing, rho/rho0, speed, position))): {:?}, first (check, position): {:?}; crossings {crossings}; (t ms, y, vy): {track:.3?}",
+        "leak_fast_ball: {} particles, {} boundary samples, {substeps} substeps, solid pass: {corrections} corrections, {unresolved} unresolved, {:.1} s; entry speed {:?} m/s, lowest centre y {min_y:.4} (floor contact at {r:.4}); ball is collider {}; inside colliders (collider: (most at one check, deepest (depth/spacing, rho/rho0, speed, position))): {:?}, first (check, position): {:?}; crossings {crossings}; (t ms, y, vy): {track:.3?}",
         fluid.num_particles(),
         fluid.num_boundary_particles(),
         started.elapsed().as_secs_f64(),
@@ -265,6 +283,15 @@ fn leak_fast_ball() {
         "the ball should go through most of the water (lowest centre {min_y})"
     );
     assert_eq!(crossings, 0, "particles crossed the ball");
+    // measured: 35 corrections (AVX2 path) and 39 (scalar path); twice the larger is the bound
+    assert_eq!(
+        unresolved, 0,
+        "particles left inside a solid by the solid pass"
+    );
+    assert!(
+        corrections <= 78,
+        "the solid pass put back {corrections} particles (measured 35-39): the samples stop less"
+    );
     assert_eq!(
         intrusions.most_in(ball_collider.into_raw_parts().0),
         0,

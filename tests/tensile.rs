@@ -6,58 +6,87 @@
 
 mod common;
 
-use common::tensile::{self, JITTER, MM_TOLERANCE};
+use common::tensile::{self, CHECKPOINTS, JITTER, MM_TOLERANCE};
 use sleepy_sph::NegativePressure;
 
-/// A small dam break from a jittered start, measured at 1 s: with negative pressures kept
-/// (`None`) surface particles clump (pairs closer than half a spacing: a lattice has none, the
-/// start has none, so each one is made by the flow); with the calibrated repulsive force none is
-/// left. And the repulsive force leaves the surge front where `tests/martin_moyce.rs` demands
-/// it: RMS of `Z_sim - Z_exp` against Martin & Moyce (1952) Table 2 (measured data, the same
-/// file, set-up and front measure) within the same tolerance.
+/// Seeds of the jittered start this test asserts on. `k` of `NegativePressure::REPULSIVE` was
+/// checked on other seeds (101-105, docs/tensile.md), never on these.
+const SEEDS: std::ops::RangeInclusive<u64> = 1..=5;
+
+/// Upper bound of the mean close-pair count per checkpoint with `REPULSIVE`. On the calibration
+/// seeds 101-105 (15 counts: 5 seeds x 3 checkpoints) it measured mean 0.33, standard deviation
+/// 0.49, at most 1; the mean of 15 counts then has a standard error of 0.13, and 1.0 is that
+/// mean plus five standard errors. `None` measured 85.9 (standard deviation 21.1) there.
+const REPULSIVE_MEAN_BOUND: f64 = 1.0;
+/// Lower bound of the mean close-pair count with `None`: the set-up must show the instability
+/// (calibration seeds: 85.9, standard deviation 21.1, at least 51; a tenth of that is still far
+/// from zero and from `REPULSIVE`).
+const NONE_MEAN_BOUND: f64 = 10.0;
+
+/// Close pairs (< 0.5 spacing) at each checkpoint for each seed, run two seeds at a time.
+fn close_pairs(np: NegativePressure) -> Vec<(u64, Vec<usize>)> {
+    let seeds: Vec<u64> = SEEDS.collect();
+    let mut out = Vec::new();
+    for pair in seeds.chunks(2) {
+        std::thread::scope(|s| {
+            let handles: Vec<_> = pair
+                .iter()
+                .map(|&seed| {
+                    s.spawn(move || {
+                        let (c, _) = tensile::dam_break_at(np, JITTER, seed, &CHECKPOINTS);
+                        (seed, c.iter().map(|c| c.close_pairs).collect::<Vec<_>>())
+                    })
+                })
+                .collect();
+            out.extend(handles.into_iter().map(|h| h.join().expect("dam break")));
+        });
+    }
+    out
+}
+
+fn mean(rows: &[(u64, Vec<usize>)]) -> f64 {
+    let all: Vec<usize> = rows.iter().flat_map(|r| r.1.iter().copied()).collect();
+    all.iter().sum::<usize>() as f64 / all.len() as f64
+}
+
+/// A small dam break from jittered starts (five seeds), close pairs counted at 0.6, 0.8 and 1 s:
+/// with negative pressures kept (`None`) surface particles clump (pairs closer than half a
+/// spacing: a lattice has none, the start has none, so each one is made by the flow); with the
+/// calibrated repulsive force the mean count stays within the calibration's spread of zero. A
+/// count is chaotic (a last-bit change of the arithmetic moves single pairs), so the verdict is
+/// on the mean over 15 counts. And the repulsive force leaves the surge front where
+/// `tests/martin_moyce.rs` demands it: RMS of `Z_sim - Z_exp` against Martin & Moyce (1952)
+/// Table 2 (measured data, the same file, set-up and front measure) within the same tolerance.
 #[test]
 fn tensile_clumping() {
-    let none = tensile::dam_break(NegativePressure::None, JITTER);
-    let rep = tensile::dam_break(NegativePressure::REPULSIVE, JITTER);
-    let mm = tensile::martin_moyce_front(NegativePressure::REPULSIVE);
-    for (name, d) in [("None", &none), ("Repulsive", &rep)] {
-        let c = &d.at_1s;
-        println!(
-            "{name:<10} close pairs {:>4}, min pair {:.3}, nearest-neighbour p1 {:.3} p5 {:.3} \
-             p50 {:.3} p95 {:.3}, bulk std {:.3}, isolated {}, {} substeps, {:.1} s",
-            c.close_pairs,
-            c.min_pair,
-            c.nn_p[0],
-            c.nn_p[1],
-            c.nn_p[2],
-            c.nn_p[3],
-            c.nn_std_bulk,
-            c.isolated,
-            d.substeps,
-            d.wall
-        );
-    }
+    let none = close_pairs(NegativePressure::None);
+    let rep = close_pairs(NegativePressure::REPULSIVE);
+    let (none_mean, rep_mean) = (mean(&none), mean(&rep));
+    println!("close pairs at t = {CHECKPOINTS:?} s per seed");
+    println!("None      mean {none_mean:.2}: {none:?}");
+    println!("Repulsive mean {rep_mean:.2}: {rep:?}");
+    let mm = tensile::martin_moyce(NegativePressure::REPULSIVE);
     println!(
         "Martin & Moyce with Repulsive: RMS {:.3} ({:.1} s); rows (T, Z_exp, Z_sim): {:?}",
-        mm.rms, mm.wall, mm.rows
-    );
-    // the set-up must show the instability: measured 62 close pairs for None (docs/tensile.md);
-    // ten is well clear of zero and of chance
-    assert!(
-        none.at_1s.close_pairs >= 10,
-        "None made only {} pairs closer than 0.5 spacing: the set-up shows no clumping",
-        none.at_1s.close_pairs
-    );
-    assert_eq!(
-        rep.at_1s.close_pairs, 0,
-        "Repulsive left pairs closer than 0.5 spacing (closest {:.3} spacing)",
-        rep.at_1s.min_pair
+        mm.front_rms(),
+        mm.wall,
+        mm.fronts
     );
     assert!(
-        mm.rms <= MM_TOLERANCE,
+        none_mean >= NONE_MEAN_BOUND,
+        "None made only {none_mean:.2} pairs closer than 0.5 spacing per checkpoint: the set-up \
+         shows no clumping"
+    );
+    assert!(
+        rep_mean <= REPULSIVE_MEAN_BOUND,
+        "Repulsive left {rep_mean:.2} pairs closer than 0.5 spacing per checkpoint (bound \
+         {REPULSIVE_MEAN_BOUND}, from the calibration seeds' spread): {rep:?}"
+    );
+    assert!(
+        mm.front_rms() <= MM_TOLERANCE,
         "surge front with Repulsive vs Martin & Moyce (1952) Table 2 (measured): RMS {:.3} > \
          {MM_TOLERANCE}; rows (T, Z_exp, Z_sim): {:?}",
-        mm.rms,
-        mm.rows
+        mm.front_rms(),
+        mm.fronts
     );
 }

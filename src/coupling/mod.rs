@@ -24,7 +24,7 @@
 mod registry;
 
 use crate::error::{SphError, SphResult};
-use crate::math::{Pose, Rotation, Vector};
+use crate::math::{Pose, Vector};
 use crate::stats::FrameReport;
 use crate::world::{BoundaryHandle, BoundaryMotion, FluidWorld};
 use rapier3d::dynamics::{
@@ -396,7 +396,7 @@ impl RapierCoupling {
     ) -> SphResult<FrameReport> {
         let starts = self.frame_starts(bodies, colliders);
         self.impulses.clear();
-        let mut report = empty_report();
+        let mut report = FrameReport::empty();
         let mut t = 0.0f64;
         let tiny = frame_dt as f64 * 1e-6;
         while (frame_dt as f64 - t) > tiny {
@@ -412,7 +412,7 @@ impl RapierCoupling {
                 }
             }
             let s = fluid.substep((frame_dt as f64 - t) as f32)?;
-            add_substep(&mut report, &s);
+            report.add(&s);
             self.accumulate(fluid, s.dt)?;
             t += s.dt as f64;
         }
@@ -435,7 +435,7 @@ impl RapierCoupling {
         hooks: &dyn PhysicsHooks,
         events: &dyn EventHandler,
     ) -> SphResult<CoupledFrame> {
-        let mut report = empty_report();
+        let mut report = FrameReport::empty();
         let mut rapier_steps = 0;
         let mut t = 0.0f64;
         let tiny = frame_dt as f64 * 1e-6;
@@ -453,7 +453,7 @@ impl RapierCoupling {
                 }
             }
             let s = fluid.substep((frame_dt as f64 - t) as f32)?;
-            add_substep(&mut report, &s);
+            report.add(&s);
             self.impulses.clear();
             self.accumulate(fluid, s.dt)?;
             self.forces = self
@@ -483,27 +483,6 @@ fn check_frame_dt(frame_dt: f32) -> SphResult<()> {
             format!("must be positive and finite, got {frame_dt}"),
         ))
     }
-}
-
-fn empty_report() -> FrameReport {
-    FrameReport {
-        substeps: 0,
-        simulated: 0.0,
-        reached_substep_cap: false,
-        dt_min: f32::INFINITY,
-        dt_max: 0.0,
-        neighbor_rebuilds: 0,
-        times: Default::default(),
-    }
-}
-
-fn add_substep(report: &mut FrameReport, s: &crate::stats::StepStats) {
-    report.substeps += 1;
-    report.simulated += s.dt as f64;
-    report.dt_min = report.dt_min.min(s.dt);
-    report.dt_max = report.dt_max.max(s.dt);
-    report.neighbor_rebuilds += s.rebuilt_neighbors as u32;
-    report.times.add(&s.times);
 }
 
 fn wrench_over(j: &[f64; 6], t: f64) -> BodyForce {
@@ -544,17 +523,12 @@ struct FrameStart {
 
 impl FrameStart {
     fn at(&self, t: f32) -> BoundaryMotion {
-        let rot = Rotation::from_scaled_axis(self.angvel * t);
-        let com = self.com + self.linvel * t;
-        let pose = Pose::from_parts(
-            com + rot * (self.pose.translation - self.com),
-            (rot * self.pose.rotation).normalize(),
-        );
         BoundaryMotion {
-            pose,
+            pose: self.pose,
             linvel: self.linvel,
             angvel: self.angvel,
-            center_of_mass: com,
+            center_of_mass: self.com,
         }
+        .advanced(t)
     }
 }

@@ -572,18 +572,23 @@ fn resolve(file: SceneFile, origin: &str, src: &str) -> FResult<Scene> {
     let negative_pressure = match np {
         NegativePressureKind::Clamp => NegativePressure::Clamp,
         NegativePressureKind::None => NegativePressure::None,
-        NegativePressureKind::Repulsive => NegativePressure::Repulsive {
-            k: f.repulsion_k.unwrap_or(0.1),
-            reference: match f
+        NegativePressureKind::Repulsive => {
+            // without a reference: the calibrated NegativePressure::REPULSIVE; without k: the
+            // reference's calibrated k (docs/tensile.md)
+            let reference = match f
                 .repulsion_reference
-                .unwrap_or(RepulsionReferenceKind::MeanNeighborDistance)
+                .unwrap_or(RepulsionReferenceKind::RestSpacing)
             {
                 RepulsionReferenceKind::MeanNeighborDistance => {
                     RepulsionReference::MeanNeighborDistance
                 }
                 RepulsionReferenceKind::RestSpacing => RepulsionReference::RestSpacing,
-            },
-        },
+            };
+            NegativePressure::Repulsive {
+                k: f.repulsion_k.unwrap_or(reference.calibrated_k()),
+                reference,
+            }
+        }
     };
     let fluid = FluidParams {
         spacing,

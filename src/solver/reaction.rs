@@ -83,26 +83,37 @@ pub(crate) fn reaction_pass(
                     // the force on the object: minus the force on the particle
                     let f = a * -eqs.mass;
                     let t = (rb.pos() - objects.centers[obj as usize]).cross(f);
-                    let w = match sums.iter_mut().find(|(o, _)| *o == obj) {
-                        Some((_, w)) => w,
-                        None => {
-                            sums.push((obj, [0.0; 6]));
-                            &mut sums.last_mut().unwrap().1
-                        }
-                    };
-                    for (s, v) in w.iter_mut().zip([f.x, f.y, f.z, t.x, t.y, t.z]) {
-                        *s += v as f64;
-                    }
+                    add_wrench(sums, obj, f, t);
                 }
             }
         });
+    sum_chunks(&scratch[..nchunks], objects.measure.len(), totals);
+}
+
+/// Sums per-chunk wrenches into `totals` (one per object, resized and zeroed here), chunk by
+/// chunk in order: the same result for any number of threads.
+pub(crate) fn sum_chunks(chunks: &[Vec<(u32, Wrench)>], objects: usize, totals: &mut Vec<Wrench>) {
     totals.clear();
-    totals.resize(objects.measure.len(), [0.0; 6]);
-    for sums in &scratch[..nchunks] {
+    totals.resize(objects, [0.0; 6]);
+    for sums in chunks {
         for (obj, w) in sums {
             for (t, v) in totals[*obj as usize].iter_mut().zip(w) {
                 *t += v;
             }
         }
+    }
+}
+
+/// Adds a force and a torque to `obj`'s entry of a chunk's sums (entries in first-seen order).
+pub(crate) fn add_wrench(sums: &mut Vec<(u32, Wrench)>, obj: u32, f: Vector, t: Vector) {
+    let w = match sums.iter_mut().find(|(o, _)| *o == obj) {
+        Some((_, w)) => w,
+        None => {
+            sums.push((obj, [0.0; 6]));
+            &mut sums.last_mut().unwrap().1
+        }
+    };
+    for (s, v) in w.iter_mut().zip([f.x, f.y, f.z, t.x, t.y, t.z]) {
+        *s += v as f64;
     }
 }

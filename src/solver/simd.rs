@@ -118,29 +118,22 @@ mod x86 {
         }
     }
 
-    /// `(r, 1 / r)` from `r^2` with the fast reciprocal square root and one Newton step
-    /// (about 22 bits). `r^2` is floored at `tiny2` so that `r = 0` gives finite values.
+    /// `(r, 1 / r)` from `r^2`, correctly rounded (`sqrt`, then a division), so that the
+    /// results are the same on every x86-64 CPU: the approximate `rsqrt`/`rcp` instructions
+    /// are not specified bit for bit and differ between vendors (docs/performance.md gives
+    /// their cost). `r^2` is floored at `tiny2` so that `r = 0` gives finite values.
     #[inline(always)]
     unsafe fn r_and_inv(r2: __m256, tiny2: __m256) -> (__m256, __m256) {
         unsafe {
-            let r2 = _mm256_max_ps(r2, tiny2);
-            let y = _mm256_rsqrt_ps(r2);
-            // y' = y (1.5 - 0.5 r2 y^2)
-            let hy = _mm256_mul_ps(_mm256_set1_ps(0.5), y);
-            let t = _mm256_fnmadd_ps(_mm256_mul_ps(r2, y), hy, _mm256_set1_ps(1.5));
-            let y = _mm256_mul_ps(y, t);
-            (_mm256_mul_ps(r2, y), y)
+            let r = _mm256_sqrt_ps(_mm256_max_ps(r2, tiny2));
+            (r, _mm256_div_ps(_mm256_set1_ps(1.0), r))
         }
     }
 
-    /// `1 / x` with the fast reciprocal and one Newton step.
+    /// `1 / x`, correctly rounded (see [`r_and_inv`]).
     #[inline(always)]
     unsafe fn recip(x: __m256) -> __m256 {
-        unsafe {
-            let y = _mm256_rcp_ps(x);
-            // y' = y (2 - x y)
-            _mm256_mul_ps(y, _mm256_fnmadd_ps(x, y, _mm256_set1_ps(2.0)))
-        }
+        unsafe { _mm256_div_ps(_mm256_set1_ps(1.0), x) }
     }
 
     #[inline(always)]

@@ -2,16 +2,18 @@
 //! stop and that ended a substep inside a boundary object's solid (a splash particle has no
 //! pressure to be pushed back with, so a fast one can pass a single layer of samples) is put back
 //! on the solid's surface, and its velocity into the solid, relative to the solid's own motion,
-//! is removed.
+//! is removed. The momentum that removes is handed to the solid's object, like the samples'
+//! reactions, so that fluid and body exchange momentum exactly in fast impacts too.
 //!
 //! Only Awake particles that have a sample of such an object in their neighbour list are tested
 //! (a particle inside a solid is within the support of its samples), so a scene pays only near
 //! the objects that have a solid.
 
 use super::neighbors::{CHUNK, NeighborLists};
+use super::reaction::{Wrench, add_wrench, sum_chunks};
 use super::wcsph::Scatter;
 use crate::fluid::{ParticleState, Row};
-use crate::math::Pose;
+use crate::math::{Pose, Vector};
 use crate::world::BoundaryMotion;
 use rapier3d::parry::shape::Shape;
 use rayon::prelude::*;
@@ -23,36 +25,77 @@ pub(crate) struct Solid<'a> {
     pub motion: BoundaryMotion,
 }
 
-/// Puts the Awake particles found inside a solid back on its surface, `standoff` outside it;
-/// returns how many were moved and the largest displacement. Only particles closer than `near`
-/// to a sample are tested.
+/// Corrections a particle may take in one substep. A particle squeezed between two solids is
+/// pushed from one into the other; each further round halves the stand-off, so that it settles
+/// in any gap wider than the last stand-off (1/32 of the first).
+const MAX_ROUNDS: usize = 6;
+
+/// Distinct solid objects one particle is tested against (more are rare: a particle touches a
+/// few objects at once).
+const MAX_OBJECTS: usize = 8;
+
+/// What the solid pass did in one substep.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct SolidOutcome {
+    /// Particles moved out of a solid.
+    pub moved: usize,
+    /// Particles still inside a solid after [`MAX_ROUNDS`] corrections.
+    pub unresolved: usize,
+    /// Largest displacement of a moved particle.
+    pub max_move: f32,
+}
+
+/// What the solid pass reads about the boundary objects, to hand each object the momentum it
+/// takes from the particles it puts back (Newton's third law, as the reaction pass does for
+/// the samples' forces).
+pub(crate) struct SolidObjects<'a> {
+    /// Object of each boundary row.
+    pub owner: &'a [u32],
+    /// Whether an object's force is summed (others get nothing).
+    pub measure: &'a [bool],
+    /// Reference point (centre of mass) of each object, world frame (read where `measure`).
+    pub centers: &'a [Vector],
+}
+
+/// Puts the Awake particles found inside a solid back on its surface, `standoff` outside it,
+/// removing their velocity into the solid relative to its motion. The momentum removed, `m`
+/// times the velocity change, and its moment about the object's centre (at the surface point)
+/// are summed per measured object into `impulses` (indexed by object, resized and zeroed here;
+/// per chunk in particle order, then over chunks in order, in `f64`: independent of the thread
+/// count). Only particles closer than `near` to a sample are tested.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solid_pass<'s>(
     rows: &mut [Row],
     brows: &[Row],
-    owner: &[u32],
+    objects: &SolidObjects,
     solid_of: &(impl Fn(u32) -> Option<Solid<'s>> + Sync),
     lists: &NeighborLists,
     active: &[u32],
     state: &[u8],
+    mass: f32,
     standoff: f32,
     near: f32,
-) -> (usize, f32) {
+    scratch: &mut Vec<Vec<(u32, Wrench)>>,
+    impulses: &mut Vec<Wrench>,
+) -> SolidOutcome {
     let near2 = near * near;
     let rows_w = Scatter::new(rows);
-    active
-        .par_chunks(CHUNK)
+    let nchunks = active.len().div_ceil(CHUNK);
+    scratch.resize_with(nchunks, Vec::new);
+    let outcome = scratch[..nchunks]
+        .par_iter_mut()
         .enumerate()
-        .map(|(c, ids)| {
-            let mut moved = 0usize;
-            let mut max_move = 0.0f32;
-            let mut seen: [u32; 4] = [u32::MAX; 4];
-            for (k, &i) in ids.iter().enumerate() {
+        .map(|(c, sums)| {
+            sums.clear();
+            let mut out = SolidOutcome::default();
+            let begin = c * CHUNK;
+            let end = (begin + CHUNK).min(active.len());
+            for (k, &i) in active[begin..end].iter().enumerate() {
                 let i = i as usize;
                 if state[i] != ParticleState::Awake as u8 {
                     continue;
                 }
-                let (_, bl) = lists.of(c * CHUNK + k);
+                let (_, bl) = lists.of(begin + k);
                 if bl.is_empty() {
                     continue;
                 }
@@ -60,59 +103,98 @@ pub(crate) fn solid_pass<'s>(
                 let row = unsafe { rows_w.get(i) };
                 // a particle that entered a solid is within `near` of its samples (which sit
                 // behind the wetted surface); one at rest against a wall is farther
-                let x = row.pos();
+                let x0 = row.pos();
                 if !bl
                     .iter()
-                    .any(|&b| (brows[b as usize].pos() - x).length_squared() < near2)
+                    .any(|&b| (brows[b as usize].pos() - x0).length_squared() < near2)
                 {
                     continue;
                 }
-                let mut n_seen = 0;
+                let mut objs = [u32::MAX; MAX_OBJECTS];
+                let mut n_objs = 0;
                 for &b in bl {
-                    let obj = owner[b as usize];
-                    if seen[..n_seen].contains(&obj) {
-                        continue;
+                    let obj = objects.owner[b as usize];
+                    if n_objs < MAX_OBJECTS && !objs[..n_objs].contains(&obj) {
+                        objs[n_objs] = obj;
+                        n_objs += 1;
                     }
-                    if n_seen < seen.len() {
-                        seen[n_seen] = obj;
-                        n_seen += 1;
-                    }
-                    let Some(solid) = solid_of(obj) else {
-                        continue;
-                    };
-                    let x = row.pos();
-                    // most particles tested are outside: for convex shapes and compounds of
-                    // them the containment test is cheaper than the projection and rejects
-                    // them (the projection says "inside" only for a point some part contains)
-                    if convex_parts(solid.shape) && !solid.shape.contains_point(&solid.pose, x) {
-                        continue;
-                    }
-                    let proj = solid.shape.project_point(&solid.pose, x, false);
-                    if !proj.is_inside {
-                        continue;
-                    }
-                    let out = proj.point - x;
-                    let depth = out.length();
-                    let n = if depth > 1e-12 {
-                        out / depth
-                    } else {
-                        continue;
-                    };
-                    let x_new = proj.point + n * standoff;
-                    let v = row.vel();
-                    let v_rel = v - solid.motion.velocity_at(x_new);
-                    let vn = v_rel.dot(n);
-                    if vn < 0.0 {
-                        row.set_vel(v - n * vn);
-                    }
-                    row.set_pos(x_new);
-                    moved += 1;
-                    max_move = max_move.max((x_new - x).length());
                 }
+                let mut moved = false;
+                let mut inside = false;
+                let mut off = standoff;
+                for round in 0..MAX_ROUNDS {
+                    inside = false;
+                    for &obj in &objs[..n_objs] {
+                        let Some(solid) = solid_of(obj) else {
+                            continue;
+                        };
+                        let Some((surface, n)) = entry(&solid, row.pos()) else {
+                            continue;
+                        };
+                        inside = true;
+                        moved = true;
+                        let x_new = surface + n * off;
+                        let v = row.vel();
+                        let vn = (v - solid.motion.velocity_at(x_new)).dot(n);
+                        if vn < 0.0 {
+                            row.set_vel(v - n * vn);
+                            if objects.measure[obj as usize] {
+                                // the particle lost m vn along n; the object gains it
+                                let j = n * (mass * vn);
+                                let t = (surface - objects.centers[obj as usize]).cross(j);
+                                add_wrench(sums, obj, j, t);
+                            }
+                        }
+                        row.set_pos(x_new);
+                    }
+                    if !inside {
+                        break;
+                    }
+                    if round > 0 {
+                        off *= 0.5;
+                    }
+                }
+                if inside {
+                    // the last round corrected something: is the particle now clear of all?
+                    let x = row.pos();
+                    inside = objs[..n_objs]
+                        .iter()
+                        .filter_map(|&o| solid_of(o))
+                        .any(|s| entry(&s, x).is_some());
+                }
+                if moved {
+                    out.moved += 1;
+                    out.max_move = out.max_move.max((row.pos() - x0).length());
+                }
+                out.unresolved += inside as usize;
             }
-            (moved, max_move)
+            out
         })
-        .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, a.1.max(b.1)))
+        .reduce(SolidOutcome::default, |a, b| SolidOutcome {
+            moved: a.moved + b.moved,
+            unresolved: a.unresolved + b.unresolved,
+            max_move: a.max_move.max(b.max_move),
+        });
+    sum_chunks(&scratch[..nchunks], objects.measure.len(), impulses);
+    outcome
+}
+
+/// Where a point inside `solid` leaves it: the nearest surface point and the outward normal
+/// there; `None` for a point outside (or exactly on the surface).
+fn entry(solid: &Solid, x: Vector) -> Option<(Vector, Vector)> {
+    // most particles tested are outside: for convex shapes and compounds of them the
+    // containment test is cheaper than the projection and rejects them (the projection says
+    // "inside" only for a point some part contains)
+    if convex_parts(solid.shape) && !solid.shape.contains_point(&solid.pose, x) {
+        return None;
+    }
+    let proj = solid.shape.project_point(&solid.pose, x, false);
+    if !proj.is_inside {
+        return None;
+    }
+    let out = proj.point - x;
+    let depth = out.length();
+    (depth > 1e-12).then(|| (proj.point, out / depth))
 }
 
 /// Whether `shape` is convex or a compound of convex parts: then a point its projection calls

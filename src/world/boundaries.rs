@@ -14,7 +14,7 @@ use crate::boundary::{BoundarySamples, Wall, WallWeightTable};
 use crate::error::{SphError, SphResult};
 use crate::fluid::{ParticleState, Row};
 use crate::grid::GridScratch;
-use crate::math::{Pose, Vector};
+use crate::math::{Pose, Rotation, Vector};
 use crate::params::SpeedOfSound;
 use rapier3d::geometry::SharedShape;
 
@@ -68,6 +68,22 @@ impl BoundaryMotion {
             linvel: Vector::ZERO,
             angvel: Vector::ZERO,
             center_of_mass: pose.translation,
+        }
+    }
+
+    /// The same motion `t` seconds later, velocities held constant (the rotation about the
+    /// centre of mass).
+    pub fn advanced(&self, t: f32) -> Self {
+        let rot = Rotation::from_scaled_axis(self.angvel * t);
+        let com = self.center_of_mass + self.linvel * t;
+        let pose = Pose::from_parts(
+            com + rot * (self.pose.translation - self.center_of_mass),
+            (rot * self.pose.rotation).normalize(),
+        );
+        Self {
+            pose,
+            center_of_mass: com,
+            ..*self
         }
     }
 

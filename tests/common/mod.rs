@@ -92,6 +92,7 @@ pub fn surge_front(world: &sleepy_sph::FluidWorld, spacing: f32) -> f32 {
     last + 0.5 * spacing
 }
 
+pub mod martin_moyce;
 pub mod tensile;
 
 /// Rapier helpers of the coupling tests.

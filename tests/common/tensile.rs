@@ -29,6 +29,9 @@ pub const BLOB_RADIUS: f32 = 6.0;
 /// Speed of sound of the blob in m/s (zero gravity gives no automatic scale): about that of the
 /// dam break (`Auto`, 10 x free fall over its height: 21.25 m/s), for a similar stiffness.
 pub const BLOB_SOUND: f32 = 21.7;
+/// Times at which the seeded dam break of `tests/tensile.rs` counts close pairs, s (the surge
+/// has run up the far wall and fallen back by 0.6 s).
+pub const CHECKPOINTS: [f64; 3] = [0.6, 0.8, 1.0];
 /// Gravity of the dam break, m/s².
 pub const G: f32 = 9.81;
 
@@ -151,11 +154,27 @@ pub struct DamBreak {
     pub wall: f64,
 }
 
-/// The small dam break: a `COLUMN` of particles (jittered by `jitter` spacings, seed 1) in the corner of
-/// an open free-slip tank `TANK`, gravity `G`, speed of sound automatic (10 x free fall), run to
-/// 1 s.
+/// The small dam break: a `COLUMN` of particles (jittered by `jitter` spacings, seed 1) in the
+/// corner of an open free-slip tank `TANK`, gravity `G`, speed of sound automatic (10 x free
+/// fall), run to 1 s.
 pub fn dam_break(np: NegativePressure, jitter: f32) -> DamBreak {
     let t0 = Instant::now();
+    let (at, substeps) = dam_break_at(np, jitter, 1, &[1.0]);
+    DamBreak {
+        at_1s: at[0],
+        substeps,
+        wall: t0.elapsed().as_secs_f64(),
+    }
+}
+
+/// The same dam break from the jitter of random seed `seed`, with the spacing statistics at
+/// each of the times `checkpoints` (ascending, s); also returns the substeps taken.
+pub fn dam_break_at(
+    np: NegativePressure,
+    jitter: f32,
+    seed: u64,
+    checkpoints: &[f64],
+) -> (Vec<Clumping>, u32) {
     let s = SPACING;
     let mut world = FluidWorld::builder()
         .spacing(s)
@@ -170,15 +189,16 @@ pub fn dam_break(np: NegativePressure, jitter: f32) -> DamBreak {
             BoundaryOptions::default(),
         )
         .expect("tank");
-    let mut rng = Rng::new(1);
+    let mut rng = Rng::new(seed);
     let pts = jittered_lattice(Vector::ZERO, COLUMN, s, jitter, &mut rng, |_| true);
     world.add_particles(&pts, |_| Vector::ZERO).expect("column");
-    let substeps = run_to(&mut world, 1.0);
-    DamBreak {
-        at_1s: clumping(&positions(&world), s),
-        substeps,
-        wall: t0.elapsed().as_secs_f64(),
+    let mut substeps = 0;
+    let mut out = Vec::new();
+    for &t in checkpoints {
+        substeps += run_to(&mut world, t);
+        out.push(clumping(&positions(&world), s));
     }
+    (out, substeps)
 }
 
 /// Result of the blob.
@@ -237,86 +257,15 @@ pub fn blob(np: NegativePressure, jitter: f32) -> Blob {
     }
 }
 
-/// Martin & Moyce column width `a` (2.25 in), as in `tests/martin_moyce.rs`.
-pub const MM_A: f32 = 0.05715;
-/// Martin & Moyce spacing: 20 particles across the column.
-pub const MM_SPACING: f32 = MM_A / 20.0;
-/// Martin & Moyce tolerance of `tests/martin_moyce.rs`: RMS of `Z_sim - Z_exp` over `T <= 3`.
+/// Martin & Moyce tolerance of `tests/martin_moyce.rs`: RMS of `Z_sim - Z_exp` over all rows
+/// of Table 2.
 pub const MM_TOLERANCE: f64 = 0.3;
 
-/// Result of the Martin & Moyce run.
-#[derive(Debug, Clone)]
-pub struct MartinMoyce {
-    /// RMS of `Z_sim - Z_exp` over the Table 2 rows with `T <= 3`.
-    pub rms: f64,
-    /// Rows `(T, Z_exp, Z_sim)`.
-    pub rows: Vec<(f32, f32, f32)>,
-    /// Wall time in s.
-    pub wall: f64,
-}
-
-/// The surge front of `tests/martin_moyce.rs` (same set-up, same sample times, same front
-/// measure, same data file), with the given negative-pressure handling. With `Clamp` it
-/// reproduces that test's figures.
-pub fn martin_moyce_front(np: NegativePressure) -> MartinMoyce {
-    const NZ: usize = 6;
-    let t0 = Instant::now();
-    let a = MM_A;
-    let s = MM_SPACING;
-    let fronts = super::read_table("martin_moyce_1952_n2_2_a2.25in_table2_front.csv");
-    let heights = super::read_table("martin_moyce_1952_n2_2_a2.25in_table6_height.csv");
-    let width = NZ as f32 * s;
-    let c = 10.0 * (2.0 * G * 2.0 * a).sqrt();
-    let mut world = FluidWorld::builder()
-        .spacing(s)
-        .speed_of_sound(SpeedOfSound::Fixed(c))
-        .negative_pressure(np)
-        .gravity(Vector::new(0.0, -G, 0.0))
-        .build()
-        .expect("valid parameters");
-    world
-        .add_box_tank(
-            Vector::ZERO,
-            Vector::new(6.0 * a, 2.5 * a, width),
-            BoundaryOptions::default(),
-        )
-        .expect("tank");
-    world
-        .add_block(Vector::ZERO, Vector::new(a, 2.0 * a, width))
-        .expect("column");
-    // the same frame ends as tests/martin_moyce.rs: front and height sample times up to T = 3
-    let t_front = (2.0 * G / a).sqrt();
-    let t_height = (G / a).sqrt();
-    let mut samples: Vec<(f32, Option<usize>)> = Vec::new();
-    for (k, &(t, _)) in fronts.iter().enumerate() {
-        if t <= 3.0 {
-            samples.push((t / t_front, Some(k)));
-        }
-    }
-    for &(tau, _) in &heights {
-        if tau / t_height <= 3.0 / t_front {
-            samples.push((tau / t_height, None));
-        }
-    }
-    samples.sort_by(|x, y| x.0.total_cmp(&y.0));
-    let mut rows = Vec::new();
-    for (t, front) in samples {
-        let dt = t as f64 - world.time();
-        if dt > 1e-7 {
-            let r = world.step_frame(dt as f32).expect("dam break step");
-            assert!(!r.reached_substep_cap, "frame hit the substep cap");
-        }
-        if let Some(k) = front {
-            rows.push((fronts[k].0, fronts[k].1, super::surge_front(&world, s) / a));
-        }
-    }
-    let sq: f64 = rows
-        .iter()
-        .map(|&(_, ze, zs)| ((zs - ze) as f64).powi(2))
-        .sum();
-    MartinMoyce {
-        rms: (sq / rows.len() as f64).sqrt(),
-        rows,
-        wall: t0.elapsed().as_secs_f64(),
-    }
+/// The Martin & Moyce run of `tests/martin_moyce.rs` (same set-up, sample times, measures and
+/// data files) with the given negative-pressure handling.
+pub fn martin_moyce(np: NegativePressure) -> super::martin_moyce::Run {
+    super::martin_moyce::run(super::martin_moyce::Setup {
+        negative_pressure: np,
+        ..Default::default()
+    })
 }
