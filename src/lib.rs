@@ -32,6 +32,7 @@ pub mod grid;
 pub mod io;
 pub mod kernel;
 pub mod params;
+pub mod probes;
 pub mod scene;
 pub mod scenes;
 pub(crate) mod solver;

@@ -247,8 +247,12 @@ pub fn check(path: &Path) -> CliResult {
         );
     }
     println!(
-        "probes            {}, emitters {}, drains {}",
+        "probes            {} ({}), emitters {}, drains {}",
         scene.file.probe.len(),
+        match scene.output.probe_rate {
+            Some(r) => format!("sampled {r} times per second, frame values and maxima"),
+            None => "read at the frames".to_string(),
+        },
         scene.file.emitter.len(),
         scene.file.drain.len()
     );
@@ -544,8 +548,12 @@ pub fn run(opts: &RunOptions) -> CliResult {
     let mass = built.fluid.particle_mass();
     let mut buf = FrameBuf::default();
     let mut stats: Vec<StatsLine> = Vec::with_capacity(frames as usize + 1);
-    let probe_cols = probes::probe_columns(&scene);
+    let mut scene_probes = probes::SceneProbes::new(&scene);
+    let probe_rate = scene.output.probe_rate.map(|r| r as f64);
     let mut probe_rows: Vec<Vec<f64>> = Vec::new();
+    // with a probe rate: every sample, in probe_samples.csv (appended as the run goes)
+    let samples_path = out.join("probe_samples.csv");
+    let mut sample_rows: Vec<Vec<f64>> = Vec::new();
     let mut body_rows: Vec<BodyRow> = Vec::new();
     let mut series: Vec<(String, f64)> = Vec::new();
     let mut emitters = vec![probes::EmitterState::default(); scene.file.emitter.len()];
@@ -580,9 +588,12 @@ pub fn run(opts: &RunOptions) -> CliResult {
         if !built.bodies.is_empty() {
             body_rows = read_rows_per_frame(&dir.join("bodies.csv"), cp.frame, built.bodies.len())?;
         }
-        if !probe_cols.is_empty() {
+        if !scene_probes.is_empty() {
             let rows: Vec<Vec<f64>> = read_rows(&dir.join("probes.csv"), cp.frame)?;
             probe_rows = rows;
+            if probe_rate.is_some() {
+                sample_rows = probes::read_samples(&samples_path, built.fluid.time())?;
+            }
         }
         if scene.output.format != FormatKind::None {
             let ext = if scene.output.format == FormatKind::Vtk {
@@ -608,8 +619,26 @@ pub fn run(opts: &RunOptions) -> CliResult {
         .chain(STATS_EXTRA.iter())
         .map(|s| s.to_string())
         .collect();
-    let mut probe_header = vec!["time".to_string()];
-    probe_header.extend(probe_cols.iter().cloned());
+    let probe_header = scene_probes.frame_header(probe_rate.is_some());
+    let mut samples_header = vec!["time".to_string()];
+    samples_header.extend(scene_probes.columns().iter().cloned());
+    let mut probe_values: Vec<f64> = Vec::new();
+    let mut interval_max = probes::IntervalMax::default();
+    let mut samples_file = None;
+    if probe_rate.is_some() && !scene_probes.is_empty() {
+        if first_frame == 0 {
+            // the first sample is the state at t = 0, as the first frame
+            scene_probes.values(&built, &mut probe_values);
+            let mut row = vec![built.fluid.time()];
+            row.extend(&probe_values);
+            sample_rows.push(row);
+        }
+        // the samples up to now (those of the first run up to its checkpoint when resuming),
+        // then the new ones appended frame by frame
+        write_csv_rows(&samples_path, &samples_header, &sample_rows)?;
+        sample_rows.clear();
+        samples_file = Some(probes::SampleWriter::append(&samples_path)?);
+    }
     let body_header: Vec<String> = [
         "time", "body", "x", "y", "z", "qx", "qy", "qz", "qw", "vx", "vy", "vz", "wx", "wy", "wz",
         "sleeping",
@@ -648,6 +677,7 @@ pub fn run(opts: &RunOptions) -> CliResult {
     let mut written = FrameOut::default();
     for k in first_frame..=frames {
         let t0 = Instant::now();
+        interval_max.reset();
         let mut line = StatsLine {
             time: built.fluid.time(),
             dt: 0.0,
@@ -687,9 +717,32 @@ pub fn run(opts: &RunOptions) -> CliResult {
                 kinematic_targets(&scene, &mut built, target);
                 let mut dt_min = f64::INFINITY;
                 let mut dt_max = 0.0f64;
-                // a frame cut short by the substep cap is continued until it is covered
+                // a frame cut short by the substep cap is continued until it is covered; with a
+                // probe rate the frame is stepped up to each sample time in turn (its last
+                // substep shortened to land on it) and the probes are read there
                 while built.fluid.time() < target - 1e-9 {
-                    let r = built.step((target - built.fluid.time()) as f32)?;
+                    let now = built.fluid.time();
+                    let (end, sample_at) = match probe_rate {
+                        Some(rate) if !scene_probes.is_empty() => {
+                            let at = probes::next_sample_time(now, rate);
+                            (at.min(target), Some((at, rate)))
+                        }
+                        _ => (target, None),
+                    };
+                    if sample_at.is_some() {
+                        kinematic_targets(&scene, &mut built, end);
+                    }
+                    let r = built.step((end - now) as f32)?;
+                    if let Some((at, rate)) = sample_at {
+                        let t = built.fluid.time();
+                        if probes::reached_sample(t, at, rate) {
+                            scene_probes.values(&built, &mut probe_values);
+                            interval_max.add(&probe_values);
+                            let mut row = vec![t];
+                            row.extend(&probe_values);
+                            sample_rows.push(row);
+                        }
+                    }
                     let f = r.fluid;
                     line.substeps += f.substeps;
                     dt_min = dt_min.min(f.dt_min as f64);
@@ -788,11 +841,22 @@ pub fn run(opts: &RunOptions) -> CliResult {
         if !built.bodies.is_empty() {
             write_csv_rows(&out.join("bodies.csv"), &body_header, &body_rows)?;
         }
-        if !probe_cols.is_empty() {
-            let mut row = vec![line.time];
-            row.extend(probes::probe_values(&scene, &built));
+        if !scene_probes.is_empty() {
+            scene_probes.values(&built, &mut probe_values);
+            let row = if probe_rate.is_some() {
+                // the maximum over the samples since the last frame and this frame's value
+                interval_max.add(&probe_values);
+                scene_probes.frame_row(line.time, &probe_values, Some(interval_max.get()))
+            } else {
+                scene_probes.frame_row(line.time, &probe_values, None)
+            };
             probe_rows.push(row);
             write_csv_rows(&out.join("probes.csv"), &probe_header, &probe_rows)?;
+            if let Some(f) = &mut samples_file {
+                f.write(&sample_rows)
+                    .map_err(|e| format!("{}: {e}", samples_path.display()))?;
+                sample_rows.clear();
+            }
         }
         stats.push(line);
         write_csv_rows(&out.join("stats.csv"), &stats_header, &stats)?;
@@ -867,8 +931,12 @@ pub fn run(opts: &RunOptions) -> CliResult {
     if !built.bodies.is_empty() {
         println!("  bodies.csv (poses), body_*.vtk (meshes in the body frame)");
     }
-    if !probe_cols.is_empty() {
-        println!("  probes.csv");
+    if !scene_probes.is_empty() {
+        if probe_rate.is_some() {
+            println!("  probes.csv (frame values and interval maxima), probe_samples.csv");
+        } else {
+            println!("  probes.csv");
+        }
     }
     Ok(())
 }

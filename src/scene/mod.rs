@@ -103,6 +103,8 @@ pub(crate) fn ferr(path: impl Into<String>, message: impl Into<String>) -> Field
 pub struct OutputSettings {
     /// Output frames per simulated second.
     pub fps: f32,
+    /// Probe samples per simulated second (`None`: probes are read at the frames only).
+    pub probe_rate: Option<f32>,
     /// Particle file format.
     pub format: FormatKind,
     /// Write PNG previews.
@@ -930,6 +932,17 @@ fn resolve(file: SceneFile, origin: &str, src: &str) -> FResult<Scene> {
             format!("{fps} frames per second over {duration} s is more than a million frames"),
         ));
     }
+    positive("output.probe_rate", o.probe_rate)?;
+    if let Some(r) = o.probe_rate {
+        if duration * r as f64 > 1.0e7 {
+            return Err(ferr(
+                "output.probe_rate",
+                format!(
+                    "{r} samples per second over {duration} s is more than ten million samples"
+                ),
+            ));
+        }
+    }
     if o.preview_every == Some(0) {
         return Err(ferr("output.preview_every", "must be at least 1"));
     }
@@ -948,6 +961,7 @@ fn resolve(file: SceneFile, origin: &str, src: &str) -> FResult<Scene> {
     }
     let output = OutputSettings {
         fps,
+        probe_rate: o.probe_rate,
         format: o.format.unwrap_or(FormatKind::Vtk),
         preview: o.preview.unwrap_or(false),
         preview_every: o.preview_every.unwrap_or(1),

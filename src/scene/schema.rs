@@ -468,6 +468,8 @@ pub enum ColorKind {
 pub struct OutputSection {
     /// Output frames per simulated second (30).
     pub fps: Option<f32>,
+    /// Probe samples per simulated second (none: the probes are read once per frame only).
+    pub probe_rate: Option<f32>,
     /// Particle file format (`vtk`).
     pub format: Option<FormatKind>,
     /// Write PNG previews (false; `--preview` turns it on).
