@@ -262,7 +262,9 @@ fn column_height(col: &mut Vec<ColumnParticle>, k: &CubicSpline, floor: f32, ste
 /// volume fraction `sum_j V_j W(x - x_j)` first falls below [`VOLUME_FRACTION_THRESHOLD`],
 /// interpolated linearly between the two samples around the crossing; 0 for a column dry at
 /// the floor. Drops and spray above the water do not count (see the module documentation).
-/// A layer thinner than about half a spacing reads 0.
+/// With the mirror below the floor a single layer of particles on a lattice reads one spacing
+/// (its thickness). A column within 2 spacings of a side wall reads low (the kernel reaches
+/// into the wall, where there is no fluid and no mirror).
 ///
 /// One pass over the particles; use a [`ProbeSampler`] to read several probes in one pass.
 pub fn water_height(world: &FluidWorld, x: f32, z: f32, floor: f32) -> f32 {

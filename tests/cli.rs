@@ -236,7 +236,8 @@ fn cli_run_writes_frames_tables_and_previews() {
     assert_eq!(first[2..5], ["0.4", "0.06", "0.4"]);
     assert_eq!(bl.count(), 2);
 
-    // probes: the column's water height at t = 0 is the block's top (6 layers of 5 cm)
+    // probes: the column's water height at t = 0 is the block's top (6 layers of 5 cm), the
+    // kernel volume-fraction height within 0.01 spacing (measured 0.29996 m; tests/probes.rs)
     let probes = fs::read_to_string(out.join("probes.csv")).unwrap();
     let mut pl = probes.lines();
     assert_eq!(pl.next().unwrap(), "time,column_height_m,floor_pressure_pa");
@@ -246,7 +247,7 @@ fn cli_run_writes_frames_tables_and_previews() {
         .split(',')
         .map(|v| v.parse().unwrap())
         .collect();
-    assert!((p0[1] - 0.3).abs() < 1e-6, "height {}", p0[1]);
+    assert!((p0[1] - 0.3).abs() < 0.01 * 0.05, "height {}", p0[1]);
     let p2: Vec<f64> = pl
         .nth(1)
         .unwrap()
