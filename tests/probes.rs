@@ -379,3 +379,46 @@ fn bad_probe_rate_is_refused() {
         "{err}"
     );
 }
+
+/// A run with `probe_rate` resumed from its checkpoint at t = 0.05 s writes the same
+/// `probes.csv` and `probe_samples.csv`, byte for byte, as the run that went through (the
+/// resumed run drops the samples after the checkpoint, here with a row cut short by the
+/// interruption, and samples them again).
+#[test]
+fn probe_rate_resume_is_identical() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = tmp.path().join("collapse.toml");
+    fs::write(&scene, COLLAPSE).unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    for d in [&a, &b] {
+        let o = Command::new(BIN)
+            .args([
+                "run",
+                scene.to_str().unwrap(),
+                "--out",
+                d.to_str().unwrap(),
+                "--checkpoint-every",
+                "0.05",
+                "--quiet",
+            ])
+            .output()
+            .expect("the binary runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let samples = b.join("probe_samples.csv");
+    let mut text = fs::read_to_string(&samples).unwrap();
+    text.push_str("0.101,0.2");
+    fs::write(&samples, text).unwrap();
+    let o = Command::new(BIN)
+        .args(["resume", b.to_str().unwrap(), "--quiet"])
+        .output()
+        .expect("the binary runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["probes.csv", "probe_samples.csv"] {
+        let (ta, tb) = (
+            fs::read_to_string(a.join(f)).unwrap(),
+            fs::read_to_string(b.join(f)).unwrap(),
+        );
+        assert!(ta == tb, "{f} differs:\n{ta}\n---\n{tb}");
+    }
+}
