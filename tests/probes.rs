@@ -318,11 +318,11 @@ fn probe_rate_samples_and_maxima() {
             .iter()
             .filter(|s| s[0] > lo && s[0] <= f[0] + 1e-9)
             .collect();
-        for (col, max_col) in [(1, 2), (3, 4), (5, 6)] {
+        // (frame value column, its maximum, the sample column)
+        for (col, max_col, s_col) in [(1, 2, 1), (3, 4, 2), (5, 6, 3)] {
             let value = f[col];
             let max = f[max_col];
             assert!(max >= value, "frame {k}: max {max} < value {value}");
-            let s_col = (col + 1) / 2;
             let expect = inside.iter().map(|s| s[s_col]).fold(value, f64::max);
             assert_eq!(max, expect, "frame {k} column {}", header[max_col]);
         }
