@@ -46,7 +46,7 @@ pub mod math {
 pub use error::{SphError, SphResult};
 pub use fluid::ParticleState;
 pub use params::{
-    AdaptiveSleep, FluidParams, NegativePressure, PaperSleep, RepulsionReference, SimdMode,
+    AdaptiveSleep, FluidParams, NegativePressure, PaperSleep, Periodic, RepulsionReference, SimdMode,
     SleepMode, SolverParams, SpeedOfSound, Viscosity,
 };
 pub use stats::{DtLimit, FrameReport, StageTimes, StepStats};

@@ -187,6 +187,8 @@ pub struct SolverParams {
     /// Instruction set of the neighbour loops. Results are bit-identical across thread counts
     /// on one path; the two paths round differently.
     pub simd: SimdMode,
+    /// Periodic boundaries (none by default).
+    pub periodic: Periodic,
 }
 
 impl Default for SolverParams {
@@ -199,6 +201,7 @@ impl Default for SolverParams {
             max_substeps_per_frame: 2000,
             neighbor_skin: 0.1,
             simd: SimdMode::Auto,
+            periodic: Periodic::default(),
         }
     }
 }
@@ -284,6 +287,82 @@ impl SolverParams {
                     self.neighbor_skin
                 ),
             ));
+        }
+        Ok(())
+    }
+}
+
+/// Periodic boundaries along chosen axes (docs/validation.md).
+///
+/// Along a periodic axis the fluid fills the period `min..max`: a particle near one face sees
+/// the particles near the other face as neighbours (through ghost copies shifted by the
+/// period), and positions are wrapped back into `[min, max)` whenever the neighbour lists are
+/// rebuilt. Between rebuilds a particle may be outside by at most half the Verlet skin;
+/// [`crate::FluidWorld::particles`] reports wrapped positions.
+///
+/// Boundary objects are not wrapped: a wall that crosses a periodic face must extend past it by
+/// at least the kernel support (as the plates of `tests/couette.rs` do). Sleeping is refused
+/// with periodic boundaries.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Periodic {
+    /// Which of the axes x, y, z are periodic.
+    pub axes: [bool; 3],
+    /// Lower end of the period along each axis, m (read only for periodic axes).
+    pub min: [f32; 3],
+    /// Upper end of the period along each axis, m (read only for periodic axes).
+    pub max: [f32; 3],
+}
+
+impl Periodic {
+    /// No periodic axis.
+    pub const NONE: Periodic = Periodic {
+        axes: [false; 3],
+        min: [0.0; 3],
+        max: [0.0; 3],
+    };
+
+    /// Whether any axis is periodic.
+    pub fn is_on(&self) -> bool {
+        self.axes.iter().any(|&a| a)
+    }
+
+    /// The period along axis `a` (`max - min`), 0 for an axis that is not periodic.
+    pub fn period(&self, a: usize) -> f32 {
+        if self.axes[a] {
+            self.max[a] - self.min[a]
+        } else {
+            0.0
+        }
+    }
+
+    /// Checks the periodic axes: finite ends and a period of at least `2 * search_radius`
+    /// (so that a particle never meets two images of one neighbour). The error names the field
+    /// (`solver.periodic.max[0]`, ...).
+    pub fn validate(&self, search_radius: f32) -> SphResult<()> {
+        for a in 0..3 {
+            if !self.axes[a] {
+                continue;
+            }
+            for (name, v) in [("min", self.min[a]), ("max", self.max[a])] {
+                if !v.is_finite() {
+                    return Err(SphError::invalid(
+                        format!("solver.periodic.{name}[{a}]"),
+                        format!("must be finite, got {v}"),
+                    ));
+                }
+            }
+            let l = self.max[a] - self.min[a];
+            if !(l >= 2.0 * search_radius) {
+                return Err(SphError::invalid(
+                    format!("solver.periodic.max[{a}]"),
+                    format!(
+                        "the period max - min must be at least twice the neighbour search radius \
+                         ({} m = 2 x support x (1 + neighbor_skin)), got {l} m",
+                        2.0 * search_radius
+                    ),
+                ));
+            }
         }
         Ok(())
     }

@@ -21,6 +21,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 mod boundaries;
+mod periodic;
 mod snapshot;
 
 use boundaries::BoundaryObject;
@@ -108,6 +109,17 @@ impl FluidWorldBuilder {
         self
     }
 
+    /// Makes the axes marked in `axes` (x, y, z) periodic with period `min..max` along each
+    /// (see [`crate::params::Periodic`]); checked by [`FluidWorldBuilder::build`].
+    pub fn periodic(mut self, axes: [bool; 3], min: Vector, max: Vector) -> Self {
+        self.solver.periodic = crate::params::Periodic {
+            axes,
+            min: min.to_array(),
+            max: max.to_array(),
+        };
+        self
+    }
+
     /// Sets gravity in m/s².
     pub fn gravity(mut self, g: Vector) -> Self {
         self.gravity = g;
@@ -132,6 +144,18 @@ impl FluidWorldBuilder {
                 "gravity",
                 format!("must be finite, got {:?}", self.gravity),
             ));
+        }
+        if self.solver.periodic.is_on() {
+            let support = CubicSpline::new(self.fluid.spacing).support();
+            self.solver
+                .periodic
+                .validate(support * (1.0 + self.solver.neighbor_skin))?;
+            if self.sleep != SleepMode::Off {
+                return Err(SphError::invalid(
+                    "sleep",
+                    "must be off with periodic boundaries (solver.periodic)",
+                ));
+            }
         }
         Ok(FluidWorld {
             kernel: CubicSpline::new(self.fluid.spacing),
@@ -181,6 +205,7 @@ impl FluidWorldBuilder {
             time: 0.0,
             steps: 0,
             v_max: 0.0,
+            ghosts: Default::default(),
         })
     }
 }
@@ -263,6 +288,8 @@ pub struct FluidWorld {
     time: f64,
     steps: u64,
     v_max: f32,
+    /// Ghost particles of the periodic axes (empty without them).
+    ghosts: periodic::Ghosts,
 }
 
 impl FluidWorld {
@@ -511,7 +538,11 @@ impl FluidWorld {
         let p = &self.particles;
         ParticleData {
             id: p.id[i],
-            position: p.rows[i].pos(),
+            position: if self.periodic_on() {
+                self.wrap_position(p.rows[i].pos())
+            } else {
+                p.rows[i].pos()
+            },
             velocity: p.rows[i].vel(),
             density: p.density[i],
             pressure: p.pressure[i],
@@ -675,7 +706,7 @@ impl FluidWorld {
             let p = rows[i].pos();
             total += fl
                 .iter()
-                .filter(|&&j| (p - rows[j as usize].pos()).length_squared() < s2)
+                .filter(|&&j| (p - self.ghosts.position(rows, j as usize)).length_squared() < s2)
                 .count();
             total += bl
                 .iter()
@@ -812,6 +843,9 @@ impl FluidWorld {
     fn rebuild_all(&mut self) {
         let radius = self.search_radius();
         let sleeping = self.sleep != SleepMode::Off;
+        if self.periodic_on() {
+            self.wrap_all();
+        }
         // the next active set, by id (slots change below)
         let mut next_ids = std::mem::take(&mut self.newcomers);
         next_ids.clear();
@@ -916,6 +950,9 @@ impl FluidWorld {
         }
         self.active.sort_unstable();
         self.newcomers = next_ids;
+        if self.periodic_on() {
+            self.build_ghosts();
+        }
         self.build_lists(0, 0.0);
         let st = &self.particles.state;
         let awake = self
@@ -950,11 +987,16 @@ impl FluidWorld {
                 grid: &self.grid,
                 offset: self.n_static,
             },
+            FluidGrid {
+                grid: &self.ghosts.grid,
+                offset: self.ghosts.n_real,
+            },
         ];
+        let last = if self.ghosts.attached { 3 } else { 2 };
         let grids = if self.n_static > 0 {
-            &grids[..]
+            &grids[..last]
         } else {
-            &grids[1..]
+            &grids[1..last]
         };
         self.lists.build(
             &self.active,
@@ -1084,6 +1126,9 @@ impl FluidWorld {
             }
             self.rebuild_all();
         }
+        if self.periodic_on() {
+            self.attach_ghosts();
+        }
         if needs_md && self.particles.mean_dist.len() != self.particles.len() {
             self.particles.mean_dist.resize(self.particles.len(), 0.0);
         }
@@ -1113,6 +1158,9 @@ impl FluidWorld {
             },
         );
         wcsph::pack_pass(&mut p.rows, &p.density, &p.pressure, &self.active, &p.state);
+        if self.ghosts.attached {
+            periodic::refresh(&self.ghosts, p);
+        }
         let t2 = Instant::now();
         wcsph::force_pass(
             &eqs,
@@ -1156,6 +1204,7 @@ impl FluidWorld {
             );
             self.store_boundary_forces();
         }
+        self.detach_ghosts();
         let t3 = Instant::now();
         let a_max = self
             .chunk_forces

@@ -609,6 +609,7 @@ fn resolve(file: SceneFile, origin: &str, src: &str) -> FResult<Scene> {
             Some(SimdKind::Scalar) => SimdMode::Scalar,
             _ => SimdMode::Auto,
         },
+        periodic: d.periodic,
     };
     solver.validate().map_err(lib_err)?;
 

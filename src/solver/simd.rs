@@ -336,6 +336,7 @@ mod x86 {
                 0.0
             };
             let pi_neg = p_i < 0.0;
+            let morris = eqs.morris;
             let (mut ax, mut ay, mut az) = (k.zero, k.zero, k.zero);
             for group in fl.chunks(8) {
                 let ptr = row_ptrs(rows.as_ptr(), group);
@@ -388,6 +389,19 @@ mod x86 {
                 let vdx = _mm256_sub_ps(vx_i, vx);
                 let vdy = _mm256_sub_ps(vy_i, vy);
                 let vdz = _mm256_sub_ps(vz_i, vz);
+                if morris {
+                    // Morris et al. (1997): along v_ij, weighted by r^2 / (r^2 + eps)
+                    let cv = _mm256_mul_ps(
+                        _mm256_mul_ps(_mm256_add_ps(inv_rho_i, inv_rho), r2),
+                        recip(_mm256_add_ps(r2, eps)),
+                    );
+                    let c = _mm256_mul_ps(_mm256_mul_ps(cp, s_p), g);
+                    let cm = _mm256_mul_ps(_mm256_mul_ps(cv, s_v), g);
+                    ax = _mm256_fmadd_ps(dx, c, _mm256_fmadd_ps(vdx, cm, ax));
+                    ay = _mm256_fmadd_ps(dy, c, _mm256_fmadd_ps(vdy, cm, ay));
+                    az = _mm256_fmadd_ps(dz, c, _mm256_fmadd_ps(vdz, cm, az));
+                    continue;
+                }
                 let vd = _mm256_fmadd_ps(vdx, dx, _mm256_fmadd_ps(vdy, dy, _mm256_mul_ps(vdz, dz)));
                 let cv = _mm256_mul_ps(
                     _mm256_mul_ps(_mm256_add_ps(inv_rho_i, inv_rho), vd),

@@ -45,8 +45,12 @@ pub(crate) struct Eqs {
     pub rep_mean: bool,
     /// `1 / W(spacing)` for the rest-spacing reference.
     pub inv_w_rest: f32,
-    /// `2 (d + 2) nu` for fluid-fluid viscosity.
+    /// `2 (d + 2) nu` for fluid-fluid viscosity in Monaghan's form, `2 nu` in Morris's.
     pub visc: f32,
+    /// Fluid-fluid viscosity in the form of Morris, Fox & Zhu (1997), along `v_ij`
+    /// ([`crate::params::Viscosity::Kinematic`]); otherwise Monaghan's `2 (d + 2)` form along
+    /// `x_ij` ([`crate::params::Viscosity::Artificial`]).
+    pub morris: bool,
     /// `0.01 h^2`, keeps the viscosity term finite at r = 0.
     pub eps_h2: f32,
     /// `support^2`.
@@ -69,6 +73,7 @@ impl Eqs {
             ),
         };
         let nu = fp.kinematic_viscosity(c_s);
+        let morris = matches!(fp.viscosity, crate::params::Viscosity::Kinematic { .. });
         Self {
             kernel,
             mass: fp.particle_mass(),
@@ -79,7 +84,8 @@ impl Eqs {
             rep_k,
             rep_mean,
             inv_w_rest: 1.0 / kernel.w(fp.spacing),
-            visc: 10.0 * nu,
+            visc: if morris { 2.0 * nu } else { 10.0 * nu },
+            morris,
             eps_h2: 0.01 * fp.spacing * fp.spacing,
             support2: kernel.support() * kernel.support(),
             gravity,
@@ -498,7 +504,11 @@ fn force_on(
         }
         acc_p += d * (cp * g);
         let vij = vi - rj.vel();
-        acc_v += d * ((inv_rho_i + inv_rho_j) * vij.dot(d) / (r2 + eqs.eps_h2) * g);
+        if eqs.morris {
+            acc_v += vij * ((inv_rho_i + inv_rho_j) * r2 / (r2 + eqs.eps_h2) * g);
+        } else {
+            acc_v += d * ((inv_rho_i + inv_rho_j) * vij.dot(d) / (r2 + eqs.eps_h2) * g);
+        }
     }
     let mut a = acc_p * (-eqs.mass * inv_rho_i) + acc_v * (0.5 * eqs.visc * eqs.mass);
     // boundary samples (Akinci 2012)

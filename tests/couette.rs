@@ -1,0 +1,100 @@
+//! Start-up Couette flow against the analytic series of Morris, Fox & Zhu (1997)
+//! (`tests/data/channel_flows.md`, docs/validation.md): validates `kinematic_viscosity`, the
+//! boundary friction of a plate that moves tangentially (a surface velocity) and the periodic
+//! boundaries along x and z.
+
+mod common;
+#[path = "common/channel.rs"]
+mod channel;
+
+use channel::Channel;
+use sleepy_sph::{FluidParams, FluidWorld, SpeedOfSound, Viscosity};
+
+/// The set-up: 20 layers across `d = 0.2 m`, periodic cell 8 x 6 spacings, upper plate at
+/// `V0 = 1 m/s`, `nu = 0.2 m²/s` (Re = V0 d / nu = 1), speed of sound 10 V0.
+pub const COUETTE: Channel = Channel {
+    spacing: 0.01,
+    layers: 20,
+    nx: 8,
+    nz: 6,
+    nu: 0.2,
+    c_s: 10.0,
+    force: 0.0,
+    wall_speed: 1.0,
+};
+
+/// Dimensionless times `nu t / d^2` of the comparison: the first two are times of Morris et
+/// al.'s figure, the last is steady within `exp(-pi^2) = 5e-5 V0`.
+const TAUS: [f64; 3] = [0.0225, 0.1125, 1.0];
+
+/// Compares the slab-averaged velocity profile with the analytic series at three times: RMS
+/// error at most 5 % of the wall speed at each. Also checks that `viscosity_alpha` maps to the
+/// kinematic viscosity `alpha h c_s / 10` and prints the `nu` of the default `alpha = 0.02`.
+#[test]
+fn couette() {
+    let ch = COUETTE;
+    let (d, v0, nu) = (ch.width() as f64, ch.wall_speed as f64, ch.nu as f64);
+    let mut world = ch.build(None);
+    println!(
+        "Couette: {} particles, {} boundary samples, d = {d} m, V0 = {v0} m/s, nu = {nu} m²/s, \
+         c_s = {} m/s, {}",
+        world.num_particles(),
+        world.num_boundary_particles(),
+        ch.c_s,
+        world.simd_in_use()
+    );
+    alpha_equivalence(&ch);
+    let mut worst = 0.0f64;
+    let mut errors = Vec::new();
+    for tau in TAUS {
+        let t = tau * d * d / nu;
+        channel::run_to(&mut world, t);
+        let prof = channel::profile(&world, &ch, |y| channel::couette(y, t, d, v0, nu));
+        let e = channel::rms(&prof) / v0;
+        println!(
+            "tau = {tau}: t = {t:.5} s, {} steps, RMS error {:.4} V0",
+            world.steps(),
+            e
+        );
+        for (y, u, ex) in &prof {
+            println!("   y/d = {:.3}  u = {:.4}  exact = {:.4}", y / d, u / v0, ex / v0);
+        }
+        worst = worst.max(e);
+        errors.push((tau, e));
+    }
+    println!("worst RMS error {worst:.4} V0");
+    for (tau, e) in errors {
+        assert!(
+            e <= 0.05,
+            "Couette profile at nu t/d^2 = {tau}: RMS error {e:.4} V0 exceeds 0.05 V0"
+        );
+    }
+}
+
+/// `viscosity_alpha` is a kinematic viscosity `nu = alpha h c_s / 10` (`2 (d + 2) = 10`):
+/// the alpha that gives this channel's `nu`, and the `nu` of the default alpha.
+fn alpha_equivalence(ch: &Channel) {
+    let h = ch.spacing;
+    let alpha = 10.0 * ch.nu / (h * ch.c_s);
+    let world = FluidWorld::builder()
+        .fluid(FluidParams {
+            spacing: h,
+            speed_of_sound: SpeedOfSound::Fixed(ch.c_s),
+            viscosity: Viscosity::Artificial { alpha },
+            ..Default::default()
+        })
+        .build()
+        .expect("valid parameters");
+    let got = world.kinematic_viscosity().expect("fixed c_s");
+    println!(
+        "viscosity_alpha = {alpha} gives nu = {got} m²/s here; the default alpha = 0.02 is \
+         nu = {} m²/s at h = {h} m, c_s = {} m/s",
+        FluidParams {
+            spacing: h,
+            ..Default::default()
+        }
+        .kinematic_viscosity(ch.c_s),
+        ch.c_s
+    );
+    assert!((got - ch.nu).abs() <= 1e-6 * ch.nu, "alpha {alpha} -> nu {got}");
+}

@@ -1,0 +1,71 @@
+//! Plane Poiseuille flow from rest against the analytic series of Morris, Fox & Zhu (1997)
+//! (`tests/data/channel_flows.md`, docs/validation.md): validates `kinematic_viscosity`, the
+//! friction of fixed sampled plates and the periodic boundaries along x and z.
+
+mod common;
+#[path = "common/channel.rs"]
+mod channel;
+
+use channel::Channel;
+
+/// The set-up: 20 layers across `d = 0.2 m`, periodic cell 8 x 6 spacings, `nu = 0.2 m²/s`,
+/// body force `F = 8 nu u_max / d^2` for a steady centre-line speed `u_max = 1 m/s`
+/// (Re = u_max d / nu = 1), speed of sound 10 u_max.
+pub const POISEUILLE: Channel = Channel {
+    spacing: 0.01,
+    layers: 20,
+    nx: 8,
+    nz: 6,
+    nu: 0.2,
+    c_s: 10.0,
+    force: 8.0 * 0.2 * 1.0 / (0.2 * 0.2),
+    wall_speed: 0.0,
+};
+
+/// Dimensionless times `nu t / d^2` of the comparison: the first two are times of Morris et
+/// al.'s figure, the last is steady within `exp(-pi^2)` of the transient.
+const TAUS: [f64; 3] = [0.0225, 0.1125, 1.0];
+
+/// Compares the slab-averaged velocity profile with the analytic series at three times: RMS
+/// error at most 5 % of the steady centre-line speed `F d^2 / (8 nu)` at each.
+#[test]
+fn poiseuille() {
+    let ch = POISEUILLE;
+    let (d, f, nu) = (ch.width() as f64, ch.force as f64, ch.nu as f64);
+    let u_max = f * d * d / (8.0 * nu);
+    let mut world = ch.build(None);
+    println!(
+        "Poiseuille: {} particles, {} boundary samples, d = {d} m, F = {f} m/s², nu = {nu} m²/s, \
+         u_max = {u_max} m/s, c_s = {} m/s, {}; default viscosity_alpha = 0.02 is nu = {} m²/s here",
+        world.num_particles(),
+        world.num_boundary_particles(),
+        ch.c_s,
+        world.simd_in_use(),
+        0.02 * ch.spacing * ch.c_s / 10.0
+    );
+    let mut worst = 0.0f64;
+    let mut errors = Vec::new();
+    for tau in TAUS {
+        let t = tau * d * d / nu;
+        channel::run_to(&mut world, t);
+        let prof = channel::profile(&world, &ch, |y| channel::poiseuille(y, t, d, f, nu));
+        let e = channel::rms(&prof) / u_max;
+        println!(
+            "tau = {tau}: t = {t:.5} s, {} steps, RMS error {:.4} u_max",
+            world.steps(),
+            e
+        );
+        for (y, u, ex) in &prof {
+            println!("   y/d = {:.3}  u = {:.4}  exact = {:.4}", y / d, u / u_max, ex / u_max);
+        }
+        worst = worst.max(e);
+        errors.push((tau, e));
+    }
+    println!("worst RMS error {worst:.4} u_max");
+    for (tau, e) in errors {
+        assert!(
+            e <= 0.05,
+            "Poiseuille profile at nu t/d^2 = {tau}: RMS error {e:.4} u_max exceeds 0.05 u_max"
+        );
+    }
+}
