@@ -319,6 +319,7 @@ mod x86 {
             let s_v = _mm256_set1_ps(0.5 * eqs.visc * eqs.mass);
             let inv_rho_i = _mm256_set1_ps(1.0 / rho_i);
             let s_bv = _mm256_set1_ps(10.0 * eqs.inv_rho0);
+            let s_bv_m = _mm256_set1_ps(2.0 * eqs.inv_rho0);
             let ri = &rows[i];
             let px = _mm256_set1_ps(ri.0[0]);
             let py = _mm256_set1_ps(ri.0[1]);
@@ -444,6 +445,19 @@ mod x86 {
                 let vdx = _mm256_sub_ps(vx_i, vx);
                 let vdy = _mm256_sub_ps(vy_i, vy);
                 let vdz = _mm256_sub_ps(vz_i, vz);
+                if morris {
+                    // friction in the fluid-fluid form of Morris et al. (1997), along v_ib
+                    let cv = _mm256_mul_ps(
+                        _mm256_mul_ps(_mm256_mul_ps(nu_b, psi), r2),
+                        recip(_mm256_add_ps(r2, eps)),
+                    );
+                    let cb = _mm256_mul_ps(c, g);
+                    let cm = _mm256_mul_ps(_mm256_mul_ps(cv, s_bv_m), g);
+                    ax = _mm256_fmadd_ps(vdx, cm, _mm256_fnmadd_ps(dx, cb, ax));
+                    ay = _mm256_fmadd_ps(vdy, cm, _mm256_fnmadd_ps(dy, cb, ay));
+                    az = _mm256_fmadd_ps(vdz, cm, _mm256_fnmadd_ps(dz, cb, az));
+                    continue;
+                }
                 let vd = _mm256_fmadd_ps(vdx, dx, _mm256_fmadd_ps(vdy, dy, _mm256_mul_ps(vdz, dz)));
                 let cv = _mm256_mul_ps(
                     _mm256_mul_ps(_mm256_mul_ps(nu_b, psi), vd),

@@ -576,7 +576,12 @@ pub(crate) fn boundary_pair_acc(eqs: &Eqs, f: &BoundaryPairInput, rb: &Row) -> V
     let nu_b = rb.0[7];
     if nu_b > 0.0 {
         let vib = f.v - rb.vel();
-        a += d * (nu_b * psi * vib.dot(d) / (r2 + eqs.eps_h2) * g * 10.0 * eqs.inv_rho0);
+        if eqs.morris {
+            // the fluid-fluid form of Morris et al. (1997), so that friction 1 drags like fluid
+            a += vib * (nu_b * psi * r2 / (r2 + eqs.eps_h2) * g * 2.0 * eqs.inv_rho0);
+        } else {
+            a += d * (nu_b * psi * vib.dot(d) / (r2 + eqs.eps_h2) * g * 10.0 * eqs.inv_rho0);
+        }
     }
     a
 }
