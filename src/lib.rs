@@ -46,8 +46,8 @@ pub mod math {
 pub use error::{SphError, SphResult};
 pub use fluid::ParticleState;
 pub use params::{
-    AdaptiveSleep, FluidParams, NegativePressure, PaperSleep, Periodic, RepulsionReference, SimdMode,
-    SleepMode, SolverParams, SpeedOfSound, Viscosity,
+    AdaptiveSleep, FluidParams, NegativePressure, PaperSleep, Periodic, RepulsionReference,
+    SimdMode, SleepMode, SolverParams, SpeedOfSound, Viscosity,
 };
 pub use stats::{DtLimit, FrameReport, StageTimes, StepStats};
 pub use world::{

@@ -40,6 +40,17 @@ impl Default for SpeedOfSound {
 /// with `d = 3`. The neighbour volume is the mean `m (1/rho_i + 1/rho_j) / 2` rather than
 /// `m / rho_j`, so the pair forces are exactly opposite and viscosity conserves linear momentum
 /// also where densities differ (near a free surface).
+///
+/// [`Viscosity::Kinematic`] uses instead the form of Morris, Fox & Zhu (1997), along `v_ij`:
+///
+/// ```text
+/// a_i += nu sum_j m (1/rho_i + 1/rho_j) |x_ij|^2 / (|x_ij|^2 + 0.01 h^2) (1/r dW/dr) v_ij
+/// ```
+///
+/// and the same form for boundary friction. On the cubic lattice of the spacing (h = spacing,
+/// 26 neighbours) the `2 (d + 2)` form reproduces `nu lap v` of a shear flow only to a factor
+/// 0.71 along the lattice axes and 1.47 at 45° (its discrete sum weights `x^2 y^2`); Morris's
+/// form gives 1.013 in every direction, and passes the Couette test of docs/validation.md.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum Viscosity {
@@ -353,7 +364,7 @@ impl Periodic {
                 }
             }
             let l = self.max[a] - self.min[a];
-            if !(l >= 2.0 * search_radius) {
+            if l.is_nan() || l < 2.0 * search_radius {
                 return Err(SphError::invalid(
                     format!("solver.periodic.max[{a}]"),
                     format!(

@@ -3,9 +3,9 @@
 //! boundary friction of a plate that moves tangentially (a surface velocity) and the periodic
 //! boundaries along x and z.
 
-mod common;
 #[path = "common/channel.rs"]
 mod channel;
+mod common;
 
 use channel::Channel;
 use sleepy_sph::{FluidParams, FluidWorld, SpeedOfSound, Viscosity};
@@ -57,7 +57,12 @@ fn couette() {
             e
         );
         for (y, u, ex) in &prof {
-            println!("   y/d = {:.3}  u = {:.4}  exact = {:.4}", y / d, u / v0, ex / v0);
+            println!(
+                "   y/d = {:.3}  u = {:.4}  exact = {:.4}",
+                y / d,
+                u / v0,
+                ex / v0
+            );
         }
         worst = worst.max(e);
         errors.push((tau, e));
@@ -96,5 +101,8 @@ fn alpha_equivalence(ch: &Channel) {
         .kinematic_viscosity(ch.c_s),
         ch.c_s
     );
-    assert!((got - ch.nu).abs() <= 1e-6 * ch.nu, "alpha {alpha} -> nu {got}");
+    assert!(
+        (got - ch.nu).abs() <= 1e-6 * ch.nu,
+        "alpha {alpha} -> nu {got}"
+    );
 }

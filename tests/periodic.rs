@@ -4,9 +4,9 @@
 //! faces keeps that density and re-enters at the other face; the option's errors name their
 //! field; results do not depend on the number of threads.
 
-mod common;
 #[path = "common/channel.rs"]
 mod channel;
+mod common;
 
 use sleepy_sph::kernel::CubicSpline;
 use sleepy_sph::math::Vector;

@@ -124,11 +124,11 @@ impl FluidWorld {
         g.tmp_src.clear();
         g.tmp_shift.clear();
         let rows = &self.particles.rows;
-        for i in 0..n {
+        for (i, row) in rows.iter().enumerate() {
             if self.particles.state[i] == DEAD {
                 continue;
             }
-            let x = rows[i].pos().to_array();
+            let x = row.pos().to_array();
             // per axis: the shifts this particle's ghosts may take (0 and at most one period)
             let mut opts = [[0.0f32; 2]; 3];
             let mut cnt = [1usize; 3];

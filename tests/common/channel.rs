@@ -14,8 +14,7 @@
 use sleepy_sph::boundary::BoundarySamples;
 use sleepy_sph::math::{Pose, Vector};
 use sleepy_sph::{
-    BoundaryMotion, BoundaryOptions, FluidParams, FluidWorld, SolverParams, SpeedOfSound,
-    Viscosity,
+    BoundaryMotion, BoundaryOptions, FluidParams, FluidWorld, SolverParams, SpeedOfSound, Viscosity,
 };
 use std::f64::consts::PI;
 
@@ -28,7 +27,8 @@ pub fn couette(y: f64, t: f64, d: f64, v0: f64, nu: f64) -> f64 {
     for n in 1..=10_000 {
         let nf = n as f64;
         let decay = (-nu * nf * nf * PI * PI * t / (d * d)).exp();
-        let term = 2.0 * v0 / (nf * PI) * if n % 2 == 0 { 1.0 } else { -1.0 }
+        let term = 2.0 * v0 / (nf * PI)
+            * if n % 2 == 0 { 1.0 } else { -1.0 }
             * (nf * PI * y / d).sin()
             * decay;
         u += term;
@@ -149,11 +149,7 @@ fn plate(s: f32, nx: usize, nz: usize, y0: f32, dir: f32) -> BoundarySamples {
         let y = y0 + dir * layer as f32 * s;
         for k in -ext..nz as i32 + ext {
             for i in -ext..nx as i32 + ext {
-                pts.push(Vector::new(
-                    (i as f32 + 0.5) * s,
-                    y,
-                    (k as f32 + 0.5) * s,
-                ));
+                pts.push(Vector::new((i as f32 + 0.5) * s, y, (k as f32 + 0.5) * s));
             }
         }
     }
