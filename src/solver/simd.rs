@@ -312,6 +312,7 @@ mod x86 {
             let s_v = _mm256_set1_ps(0.5 * eqs.visc * eqs.mass);
             let inv_rho_i = _mm256_set1_ps(1.0 / rho_i);
             let s_bv = _mm256_set1_ps(10.0 * eqs.inv_rho0);
+            let s_bv_m = _mm256_set1_ps(2.0 * eqs.inv_rho0);
             let ri = &rows[i];
             let px = _mm256_set1_ps(ri.0[0]);
             let py = _mm256_set1_ps(ri.0[1]);
@@ -329,6 +330,7 @@ mod x86 {
                 0.0
             };
             let pi_neg = p_i < 0.0;
+            let morris = eqs.morris;
             let (mut ax, mut ay, mut az) = (k.zero, k.zero, k.zero);
             for group in fl.chunks(8) {
                 let ptr = row_ptrs(rows.as_ptr(), group);
@@ -381,6 +383,19 @@ mod x86 {
                 let vdx = _mm256_sub_ps(vx_i, vx);
                 let vdy = _mm256_sub_ps(vy_i, vy);
                 let vdz = _mm256_sub_ps(vz_i, vz);
+                if morris {
+                    // Morris et al. (1997): along v_ij, weighted by r^2 / (r^2 + eps)
+                    let cv = _mm256_mul_ps(
+                        _mm256_mul_ps(_mm256_add_ps(inv_rho_i, inv_rho), r2),
+                        recip(_mm256_add_ps(r2, eps)),
+                    );
+                    let c = _mm256_mul_ps(_mm256_mul_ps(cp, s_p), g);
+                    let cm = _mm256_mul_ps(_mm256_mul_ps(cv, s_v), g);
+                    ax = _mm256_fmadd_ps(dx, c, _mm256_fmadd_ps(vdx, cm, ax));
+                    ay = _mm256_fmadd_ps(dy, c, _mm256_fmadd_ps(vdy, cm, ay));
+                    az = _mm256_fmadd_ps(dz, c, _mm256_fmadd_ps(vdz, cm, az));
+                    continue;
+                }
                 let vd = _mm256_fmadd_ps(vdx, dx, _mm256_fmadd_ps(vdy, dy, _mm256_mul_ps(vdz, dz)));
                 let cv = _mm256_mul_ps(
                     _mm256_mul_ps(_mm256_add_ps(inv_rho_i, inv_rho), vd),
@@ -423,6 +438,19 @@ mod x86 {
                 let vdx = _mm256_sub_ps(vx_i, vx);
                 let vdy = _mm256_sub_ps(vy_i, vy);
                 let vdz = _mm256_sub_ps(vz_i, vz);
+                if morris {
+                    // friction in the fluid-fluid form of Morris et al. (1997), along v_ib
+                    let cv = _mm256_mul_ps(
+                        _mm256_mul_ps(_mm256_mul_ps(nu_b, psi), r2),
+                        recip(_mm256_add_ps(r2, eps)),
+                    );
+                    let cb = _mm256_mul_ps(c, g);
+                    let cm = _mm256_mul_ps(_mm256_mul_ps(cv, s_bv_m), g);
+                    ax = _mm256_fmadd_ps(vdx, cm, _mm256_fnmadd_ps(dx, cb, ax));
+                    ay = _mm256_fmadd_ps(vdy, cm, _mm256_fnmadd_ps(dy, cb, ay));
+                    az = _mm256_fmadd_ps(vdz, cm, _mm256_fnmadd_ps(dz, cb, az));
+                    continue;
+                }
                 let vd = _mm256_fmadd_ps(vdx, dx, _mm256_fmadd_ps(vdy, dy, _mm256_mul_ps(vdz, dz)));
                 let cv = _mm256_mul_ps(
                     _mm256_mul_ps(_mm256_mul_ps(nu_b, psi), vd),
