@@ -945,24 +945,21 @@ fn sampling_bad_options() {
     println!("{err}");
 }
 
-/// A 1 m cube at spacing 0.02 (14 400 samples) must take well under a second; the same cube as
-/// a triangle mesh (the relaxed mesh path, much slower) at 0.05 is timed and printed.
+/// The 1 m cube as a triangle mesh (the relaxed mesh path) meets the same requirements as the
+/// cuboid path (file docs: accuracy against Parry's exact projection on the cube, spacing, count
+/// against the inset cube's area, coverage). Timings of both paths are a benchmark, not a test:
+/// `cargo run --release --example sampling_bench`.
 #[test]
-fn sampling_speed() {
+fn sampling_cube_as_trimesh() {
     let cube = Cuboid::new(Vector::splat(0.5));
-    let t0 = Instant::now();
-    let pts = sample_shape(&cube, &SamplingOptions::new(0.02)).unwrap();
-    let ms = t0.elapsed().as_secs_f64() * 1e3;
-    println!("1 m cube at 0.02: {} samples in {ms:.2} ms", pts.len());
-    assert!(ms < 500.0, "{ms} ms");
-
     let (v, i) = cube.to_trimesh();
     let mesh = TriMesh::new(v, i).unwrap();
-    let t0 = Instant::now();
-    let pts = sample_shape(&mesh, &SamplingOptions::new(0.05)).unwrap();
-    let ms = t0.elapsed().as_secs_f64() * 1e3;
-    println!(
-        "1 m cube as a trimesh at 0.05: {} samples in {ms:.1} ms",
-        pts.len()
+    let side = 1.0 - 2.0 * d();
+    check(
+        "1 m cube as a trimesh",
+        &mesh,
+        opts(),
+        Check::area(6.0 * side * side),
+        solid_error(&cube, d()),
     );
 }

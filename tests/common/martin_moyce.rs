@@ -42,8 +42,8 @@ pub struct Setup {
 
 impl Default for Setup {
     /// The set-up of `tests/martin_moyce.rs`: 20 particles across a, 6 across the channel, a
-    /// channel 12 a long (the surge reaches Z = 6 at about T = 4.5, beyond the table; the far
-    /// wall must not reflect into the residual column height, measured up to tau = 7.4), a
+    /// channel 6 a long (the surge reaches its end at about T = 4.5, beyond Table 2; a channel
+    /// 12 a long gives the same residual heights up to tau = 7.4 within 0.001), a
     /// floor with the fluid's own viscosity as friction (the experiment's floor is a no-slip
     /// wall; friction 1 is the library's "drags like fluid", not a fitted value) and free-slip
     /// walls (a 3-D slice of a 2-D experiment: its side walls stand for none), default viscosity
@@ -52,7 +52,7 @@ impl Default for Setup {
         Self {
             across: 20,
             nz: 6,
-            length: 12.0,
+            length: 6.0,
             friction: 0.0,
             floor_friction: 1.0,
             viscosity: Viscosity::default(),
