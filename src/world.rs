@@ -1,6 +1,5 @@
 //! [`FluidWorld`]: the fluid, its boundaries, and the step.
 
-use crate::boundary::{BoundarySamples, box_tank_samples};
 use crate::error::{SphError, SphResult};
 use crate::fluid::{DEAD, ParticleState, flag};
 use crate::fluid::{FluidParticles, NO_INDEX, Row};
@@ -154,6 +153,7 @@ impl FluidWorldBuilder {
             n_dead: 0,
             boundaries: Vec::new(),
             brows: Vec::new(),
+            bnormal: Vec::new(),
             bowner: Vec::new(),
             bmeasure: Vec::new(),
             n_measured: 0,
@@ -228,6 +228,8 @@ pub struct FluidWorld {
     n_dead: usize,
     boundaries: Vec<Option<BoundaryObject>>,
     brows: Vec<Row>,
+    /// Normal of each boundary row's sample, world frame (parallel to `brows`).
+    bnormal: Vec<crate::solver::wcsph::BoundaryNormal>,
     /// Object of each boundary row.
     bowner: Vec<u32>,
     /// Whether each object (by index) measures the fluid's force on it.
@@ -441,7 +443,7 @@ impl FluidWorld {
     }
 
     /// Adds an open-top box tank whose wetted inner faces are `inner_min..inner_max`, sampled
-    /// with boundary particles at the fluid's spacing (see [`box_tank_samples`]).
+    /// with boundary particles at the fluid's spacing (see [`crate::boundary::box_tank_boundary`]).
     pub fn add_box_tank(
         &mut self,
         inner_min: Vector,
@@ -450,7 +452,7 @@ impl FluidWorld {
     ) -> SphResult<BoundaryHandle> {
         self.check_box("tank", inner_min, inner_max)?;
         let s = self.fluid.spacing;
-        let samples = BoundarySamples::from_points(box_tank_samples(inner_min, inner_max, s), s);
+        let samples = crate::boundary::box_tank_boundary(inner_min, inner_max, s);
         let h = self.add_boundary(samples, Pose::IDENTITY, options)?;
         let walls = boundaries::box_walls(inner_min, inner_max, 2.0 * s, false);
         self.set_boundary_solid(h, Some(walls))?;
@@ -467,10 +469,7 @@ impl FluidWorld {
     ) -> SphResult<BoundaryHandle> {
         self.check_box("box", inner_min, inner_max)?;
         let s = self.fluid.spacing;
-        let samples = BoundarySamples::from_points(
-            crate::boundary::closed_box_samples(inner_min, inner_max, s),
-            s,
-        );
+        let samples = crate::boundary::closed_box_boundary(inner_min, inner_max, s);
         let h = self.add_boundary(samples, Pose::IDENTITY, options)?;
         let walls = boundaries::box_walls(inner_min, inner_max, 2.0 * s, true);
         self.set_boundary_solid(h, Some(walls))?;
@@ -689,6 +688,7 @@ impl FluidWorld {
     pub fn heap_bytes(&self) -> usize {
         self.particles.heap_bytes()
             + self.brows.capacity() * 32
+            + self.bnormal.capacity() * 16
             + self.grid.heap_bytes()
             + self.bgrid.heap_bytes()
             + self.lists.heap_bytes()
@@ -1118,6 +1118,7 @@ impl FluidWorld {
             &eqs,
             &p.rows,
             &self.brows,
+            &self.bnormal,
             &self.lists,
             &self.active,
             &p.state,
@@ -1140,6 +1141,7 @@ impl FluidWorld {
                 &eqs,
                 &p.rows,
                 &self.brows,
+                &self.bnormal,
                 &crate::solver::reaction::Objects {
                     owner: &self.bowner,
                     measure: &self.bmeasure,

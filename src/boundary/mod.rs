@@ -20,6 +20,25 @@
 //! (with the samples half a spacing behind the surface it would be 1.064, 1.111 and 1.148, which
 //! throws a resting block off the walls).
 
+//!
+//! ## Pressure along the normal
+//!
+//! Every sample has a surface normal ([`BoundarySamples::normals`]), and its pressure force on a
+//! fluid particle is projected on it: `-psi_b (p_i / rho_i^2) g (x_ib . n_b) n_b` in place of
+//! `-psi_b (p_i / rho_i^2) g x_ib` (`grad W_ib = g x_ib`). Pressure is isotropic, so the
+//! traction a wall puts on fluid at rest is along the wall's normal; the tangential part of the
+//! unprojected sum over a lattice of samples varies with the particle's position along the wall
+//! (the lattice's corrugation) and acts like static friction. Friction belongs to the viscosity
+//! term, which is not projected, so the projection applies to every boundary, free-slip or not.
+//! The normal part is unchanged, so a flat wall's normal force on a particle is too. The
+//! reaction on a body is the same term negated, so Newton's third law holds pair by pair and a
+//! body's pressure torque comes only from forces along its normals (none on a ball).
+//!
+//! Measured in a settled column 10 particles wide with free-slip sampled walls (test
+//! `free_slip_walls_carry_no_weight` in `tests/hydrostatic.rs`): without the projection the
+//! side walls pushed the fluid down with 3.1 % of its weight (the floor carried 103.1 %); with
+//! it they carry none and the floor carries 100.0 %.
+
 mod samples;
 mod sampling;
 mod tank;
@@ -27,7 +46,9 @@ mod wall_weight;
 
 pub use samples::BoundarySamples;
 pub use sampling::{SamplingOptions, sample_shape};
-pub use tank::{box_tank_samples, box_tank_walls, closed_box_samples};
+pub use tank::{
+    box_tank_boundary, box_tank_samples, box_tank_walls, closed_box_boundary, closed_box_samples,
+};
 pub(crate) use wall_weight::WallWeights;
 pub use wall_weight::{Wall, WallWeightTable};
 

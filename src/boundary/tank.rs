@@ -1,5 +1,20 @@
-use super::SAMPLE_INSET;
+use super::{BoundarySamples, SAMPLE_INSET};
 use crate::math::Vector;
+
+/// The samples of [`box_tank_samples`] with their volumes and normals: on a face the face's
+/// normal, on an edge or in a corner the normalised sum of its faces' normals (pointing into
+/// the tank).
+pub fn box_tank_boundary(inner_min: Vector, inner_max: Vector, spacing: f32) -> BoundarySamples {
+    let (points, normals) = box_samples_with_normals(inner_min, inner_max, spacing, false);
+    BoundarySamples::with_normals(points, &normals, spacing)
+}
+
+/// The samples of [`closed_box_samples`] with their volumes and normals, as
+/// [`box_tank_boundary`].
+pub fn closed_box_boundary(inner_min: Vector, inner_max: Vector, spacing: f32) -> BoundarySamples {
+    let (points, normals) = box_samples_with_normals(inner_min, inner_max, spacing, true);
+    BoundarySamples::with_normals(points, &normals, spacing)
+}
 
 /// Sample points of an open-top box tank whose inner (wetted) faces are the box
 /// `inner_min..inner_max`: a floor and four side walls, one layer, placed
@@ -17,6 +32,15 @@ pub fn closed_box_samples(inner_min: Vector, inner_max: Vector, spacing: f32) ->
 }
 
 fn box_samples(inner_min: Vector, inner_max: Vector, spacing: f32, lid: bool) -> Vec<Vector> {
+    box_samples_with_normals(inner_min, inner_max, spacing, lid).0
+}
+
+fn box_samples_with_normals(
+    inner_min: Vector,
+    inner_max: Vector,
+    spacing: f32,
+    lid: bool,
+) -> (Vec<Vector>, Vec<Vector>) {
     let inset = SAMPLE_INSET * spacing;
     let lo = inner_min - Vector::splat(inset);
     let top = if lid {
@@ -30,17 +54,36 @@ fn box_samples(inner_min: Vector, inner_max: Vector, spacing: f32, lid: bool) ->
     let (nx, ny, nz) = (count(ext.x), count(ext.y), count(ext.z));
     let step = Vector::new(ext.x / nx as f32, ext.y / ny as f32, ext.z / nz as f32);
     let mut points = Vec::new();
+    let mut normals = Vec::new();
     for k in 0..=nz {
         for j in 0..=ny {
             for i in 0..=nx {
                 let on_wall = i == 0 || i == nx || k == 0 || k == nz || j == 0 || (lid && j == ny);
                 if on_wall {
                     points.push(lo + Vector::new(i as f32, j as f32, k as f32) * step);
+                    let side = |a: i64, n: i64| {
+                        if a == 0 {
+                            1.0
+                        } else if a == n {
+                            -1.0
+                        } else {
+                            0.0
+                        }
+                    };
+                    let ny_side = if j == 0 {
+                        1.0
+                    } else if lid && j == ny {
+                        -1.0
+                    } else {
+                        0.0
+                    };
+                    let n = Vector::new(side(i, nx), ny_side, side(k, nz));
+                    normals.push(n.normalize());
                 }
             }
         }
     }
-    points
+    (points, normals)
 }
 
 /// The walls of a box tank as solid boxes `(min, max)`, each `thickness` thick behind the wetted

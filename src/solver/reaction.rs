@@ -9,7 +9,7 @@
 //! the number of threads.
 
 use super::neighbors::{CHUNK, NeighborLists};
-use super::wcsph::{BoundaryPairInput, Eqs, boundary_pair_acc};
+use super::wcsph::{BoundaryNormal, BoundaryPairInput, Eqs, boundary_pair_acc};
 use crate::fluid::{ParticleState, Row};
 use crate::math::Vector;
 use rayon::prelude::*;
@@ -34,6 +34,7 @@ pub(crate) fn reaction_pass(
     eqs: &Eqs,
     rows: &[Row],
     brows: &[Row],
+    bnormal: &[BoundaryNormal],
     objects: &Objects,
     lists: &NeighborLists,
     active: &[u32],
@@ -76,7 +77,7 @@ pub(crate) fn reaction_pass(
                         continue;
                     }
                     let rb = &brows[b as usize];
-                    let a = boundary_pair_acc(eqs, &input, rb);
+                    let a = boundary_pair_acc(eqs, &input, rb, &bnormal[b as usize]);
                     if a == Vector::ZERO {
                         continue;
                     }

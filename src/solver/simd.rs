@@ -34,6 +34,10 @@ pub(crate) fn avx2() -> bool {
 #[cfg(target_arch = "x86_64")]
 static FAR: Row = Row([1.0e18, 1.0e18, 1.0e18, 0.0, 0.0, 0.0, 0.0, 0.0]);
 
+/// The normal of the padding rows: no normal, no projection.
+#[cfg(target_arch = "x86_64")]
+static NO_NORMAL: [f32; 4] = [0.0; 4];
+
 #[cfg(target_arch = "x86_64")]
 pub(crate) use x86::*;
 
@@ -114,6 +118,34 @@ mod x86 {
                 _mm256_shuffle_ps::<0x44>(t0, t2),
                 _mm256_shuffle_ps::<0xEE>(t0, t2),
                 _mm256_shuffle_ps::<0x44>(t1, t3),
+            ]
+        }
+    }
+
+    /// Loads the normals of up to eight boundary samples (padded with [`NO_NORMAL`]) and
+    /// transposes them into `[nx, ny, nz, w]` vectors.
+    #[inline(always)]
+    unsafe fn normals8(base: *const [f32; 4], idx: &[u32]) -> [__m256; 4] {
+        unsafe {
+            let mut p = [&NO_NORMAL as *const [f32; 4]; 8];
+            for (k, &j) in idx.iter().enumerate() {
+                p[k] = base.add(j as usize);
+            }
+            let lo = |k: usize| _mm_loadu_ps(p[k] as *const f32);
+            // rows k and k+4 share a 256-bit register: low half row k, high half row k+4
+            let r0 = _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo(0)), lo(4));
+            let r1 = _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo(1)), lo(5));
+            let r2 = _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo(2)), lo(6));
+            let r3 = _mm256_insertf128_ps::<1>(_mm256_castps128_ps256(lo(3)), lo(7));
+            let t0 = _mm256_unpacklo_ps(r0, r1); // x0 x1 y0 y1 | x4 x5 y4 y5
+            let t1 = _mm256_unpackhi_ps(r0, r1); // z0 z1 w0 w1 | z4 z5 w4 w5
+            let t2 = _mm256_unpacklo_ps(r2, r3);
+            let t3 = _mm256_unpackhi_ps(r2, r3);
+            [
+                _mm256_shuffle_ps::<0x44>(t0, t2),
+                _mm256_shuffle_ps::<0xEE>(t0, t2),
+                _mm256_shuffle_ps::<0x44>(t1, t3),
+                _mm256_shuffle_ps::<0xEE>(t1, t3),
             ]
         }
     }
@@ -306,6 +338,7 @@ mod x86 {
         eqs: &Eqs,
         rows: &[Row],
         brows: &[Row],
+        bnormal: &[[f32; 4]],
         mean_dist: &[f32],
         fl: &[u32],
         bl: &[u32],
@@ -414,6 +447,7 @@ mod x86 {
             for group in bl.chunks(8) {
                 let ptr = row_ptrs(brows.as_ptr(), group);
                 let [x, y, z, psi, vx, vy, vz, nu_b] = transpose8(&ptr);
+                let [nx, ny, nz, nw] = normals8(bnormal.as_ptr(), group);
                 let dx = _mm256_sub_ps(px, x);
                 let dy = _mm256_sub_ps(py, y);
                 let dz = _mm256_sub_ps(pz, z);
@@ -440,6 +474,12 @@ mod x86 {
                 ax = _mm256_fmadd_ps(dx, cb, ax);
                 ay = _mm256_fmadd_ps(dy, cb, ay);
                 az = _mm256_fmadd_ps(dz, cb, az);
+                // + c g w (d - (d . n) n): the pressure projected on the normal (w = 1)
+                let dn = _mm256_fmadd_ps(dx, nx, _mm256_fmadd_ps(dy, ny, _mm256_mul_ps(dz, nz)));
+                let cw = _mm256_mul_ps(_mm256_mul_ps(c, g), nw);
+                ax = _mm256_fmadd_ps(_mm256_fnmadd_ps(dn, nx, dx), cw, ax);
+                ay = _mm256_fmadd_ps(_mm256_fnmadd_ps(dn, ny, dy), cw, ay);
+                az = _mm256_fmadd_ps(_mm256_fnmadd_ps(dn, nz, dz), cw, az);
             }
             Vector::new(hsum(ax), hsum(ay), hsum(az))
         }

@@ -24,6 +24,11 @@ use crate::math::Vector;
 use crate::params::{FluidParams, NegativePressure, RepulsionReference};
 use rayon::prelude::*;
 
+/// The surface normal of a boundary sample in the world frame, `[nx, ny, nz, w]`, parallel to
+/// the boundary rows: `w = 1` for a unit normal the sample's pressure force is projected on,
+/// `w = 0` (and a zero normal) for no projection (see [`boundary_pair_acc`]).
+pub(crate) type BoundaryNormal = [f32; 4];
+
 /// Largest reference distance of the mean-neighbour-distance repulsion, in smoothing lengths
 /// (spacings). The mean distance to the neighbours of a particle on a full or half cubic lattice
 /// is about 1.42; only sparse particles (spray) exceed this cap.
@@ -368,6 +373,7 @@ pub(crate) fn force_pass(
     eqs: &Eqs,
     rows: &[Row],
     brows: &[Row],
+    bnormal: &[BoundaryNormal],
     lists: &NeighborLists,
     active: &[u32],
     state: &[u8],
@@ -394,7 +400,7 @@ pub(crate) fn force_pass(
                 }
                 let pos = c * CHUNK + k;
                 let mut ai = force_on(
-                    eqs, rows, brows, lists, density, pressure, mean_dist, i, pos,
+                    eqs, rows, brows, bnormal, lists, density, pressure, mean_dist, i, pos,
                 );
                 if !walls.is_empty() {
                     // with the repulsive handling a negative pressure gets no wall term (eq 7
@@ -428,6 +434,7 @@ fn force_on(
     eqs: &Eqs,
     rows: &[Row],
     brows: &[Row],
+    bnormal: &[BoundaryNormal],
     lists: &NeighborLists,
     density: &[f32],
     pressure: &[f32],
@@ -444,6 +451,7 @@ fn force_on(
                 eqs,
                 rows,
                 brows,
+                bnormal,
                 mean_dist,
                 fl,
                 bl,
@@ -504,7 +512,7 @@ fn force_on(
     // boundary samples (Akinci 2012)
     let bi = BoundaryPairInput::new(eqs, xi, vi, p_i, rho_i, md_i);
     for &b in bl {
-        a += boundary_pair_acc(eqs, &bi, &brows[b as usize]);
+        a += boundary_pair_acc(eqs, &bi, &brows[b as usize], &bnormal[b as usize]);
     }
     a + eqs.gravity
 }
@@ -543,10 +551,23 @@ impl BoundaryPairInput {
 
 /// Acceleration of a fluid particle due to one boundary sample (Akinci 2012): pressure
 /// `-psi_b (p_i / rho_i^2) grad W_ib` (or the repulsive form of eq 7 for a negative pressure)
-/// and friction through the viscosity term with the sample's velocity. Zero outside the
-/// support. The force on the sample's object is `-m` times this.
+/// projected on the sample's normal `n_b` (`nb`, see [`BoundaryNormal`]), and friction through
+/// the viscosity term with the sample's velocity. Zero outside the support. The force on the
+/// sample's object is `-m` times this.
+///
+/// The projection replaces `grad W_ib = g x_ib` by `g (x_ib . n_b) n_b`: a wall's pressure
+/// pushes only along its normal. Over a discrete lattice of samples the unprojected term has a
+/// tangential part that varies with the particle's position along the wall (the lattice's
+/// corrugation) and holds fluid like static friction; friction belongs to the viscosity term
+/// alone. The normal part is unchanged, so a flat wall's normal force on a particle is too.
+/// For `w = 0` (a sample with no surface around it) the term is not projected.
 #[inline(always)]
-pub(crate) fn boundary_pair_acc(eqs: &Eqs, f: &BoundaryPairInput, rb: &Row) -> Vector {
+pub(crate) fn boundary_pair_acc(
+    eqs: &Eqs,
+    f: &BoundaryPairInput,
+    rb: &Row,
+    nb: &BoundaryNormal,
+) -> Vector {
     let kern = eqs.kernel;
     let d = f.x - rb.pos();
     let r2 = d.length_squared();
@@ -562,7 +583,11 @@ pub(crate) fn boundary_pair_acc(eqs: &Eqs, f: &BoundaryPairInput, rb: &Row) -> V
         let w2 = w * w;
         cp = eqs.rep_k * f.p_term.abs() * w2 * w2;
     }
-    let mut a = d * (-psi * cp * g);
+    let c = psi * cp * g;
+    // -c d + c w (d - (d . n) n): with w = 1, -c (d . n) n
+    let n = Vector::new(nb[0], nb[1], nb[2]);
+    let t = d - n * d.dot(n);
+    let mut a = d * (-c) + t * (c * nb[3]);
     let nu_b = rb.0[7];
     if nu_b > 0.0 {
         let vib = f.v - rb.vel();

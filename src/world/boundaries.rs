@@ -198,7 +198,9 @@ impl FluidWorld {
         }
         let mut moved2 = 0.0f32;
         let mut v2 = 0.0f32;
-        for (&slot, &local) in b.rows.iter().zip(b.samples.points()) {
+        let samples = b.rows.iter().zip(b.samples.points());
+        for ((&slot, &local), n) in samples.zip(b.samples.normals()) {
+            self.bnormal[slot as usize] = world_normal(motion.pose, n);
             let row = &mut self.brows[slot as usize];
             let x = motion.pose * local;
             let v = motion.velocity_at(x);
@@ -274,6 +276,7 @@ impl FluidWorld {
             .map(|b| b.samples.len())
             .sum();
         let mut rows = Vec::with_capacity(n);
+        let mut normals = Vec::with_capacity(n);
         let mut owner = Vec::with_capacity(n);
         // the viscosity of boundaries needs nu, known once c_s is
         let nu = self
@@ -287,7 +290,8 @@ impl FluidWorld {
         let mut v2 = 0.0f32;
         for (k, b) in self.boundaries.iter().enumerate() {
             let Some(b) = b else { continue };
-            for (p, v) in b.samples.points().iter().zip(b.samples.volumes()) {
+            let samples = b.samples.points().iter().zip(b.samples.volumes());
+            for ((p, v), n) in samples.zip(b.samples.normals()) {
                 let mut row = Row::default();
                 let x = b.motion.pose * *p;
                 row.set_pos(x);
@@ -298,6 +302,7 @@ impl FluidWorld {
                 row.0[3] = rho0 * v;
                 row.0[7] = b.options.friction * nu;
                 rows.push(row);
+                normals.push(world_normal(b.motion.pose, n));
                 owner.push(k as u32);
             }
         }
@@ -312,6 +317,7 @@ impl FluidWorld {
             &mut order,
         );
         self.brows = order.iter().map(|&i| rows[i as usize]).collect();
+        self.bnormal = order.iter().map(|&i| normals[i as usize]).collect();
         self.bowner = order.iter().map(|&i| owner[i as usize]).collect();
         // each object's slots, in the order of its samples
         for b in self.boundaries.iter_mut().flatten() {
@@ -415,6 +421,13 @@ impl FluidWorld {
     pub fn walls(&self) -> &[Wall] {
         &self.walls.walls
     }
+}
+
+/// A sample's normal ([`BoundarySamples::normals`]) in the world frame of an object at `pose`.
+#[inline]
+fn world_normal(pose: Pose, n: &[f32; 4]) -> [f32; 4] {
+    let v = pose.rotation * Vector::new(n[0], n[1], n[2]);
+    [v.x, v.y, v.z, n[3]]
 }
 
 /// The solid of a box tank: its walls ([`crate::boundary::box_tank_walls`]) as one compound.
