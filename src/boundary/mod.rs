@@ -23,14 +23,19 @@
 //!
 //! ## Pressure along the normal
 //!
-//! Every sample has a surface normal ([`BoundarySamples::normals`]), and its pressure force on a
-//! fluid particle is projected on it: `-psi_b (p_i / rho_i^2) g (x_ib . n_b) n_b` in place of
+//! Every sample has a surface normal ([`BoundarySamples::normals`]). On a free-slip object
+//! (`BoundaryOptions::friction == 0`) a sample's pressure force on a fluid particle is projected
+//! on it: `-psi_b (p_i / rho_i^2) g (x_ib . n_b) n_b` in place of
 //! `-psi_b (p_i / rho_i^2) g x_ib` (`grad W_ib = g x_ib`). Pressure is isotropic, so the
 //! traction a wall puts on fluid at rest is along the wall's normal; the tangential part of the
 //! unprojected sum over a lattice of samples varies with the particle's position along the wall
 //! (the lattice's corrugation) and acts like static friction. Friction belongs to the viscosity
-//! term, which is not projected, so the projection applies to every boundary, free-slip or not.
-//! The normal part is unchanged, so a flat wall's normal force on a particle is too. The
+//! term, which is not projected. Physically the projection is right for every boundary, but
+//! applied to bodies with friction (coupled Rapier bodies, friction 1 by default) it broke the
+//! momentum balance of `tests/coupling.rs` (`momentum_exchange_*`: fluid + ball momentum off by
+//! 1.6e-2 of the ball's, bound 1e-4, on both the AVX2 and scalar paths; cause not found), so
+//! objects with friction keep the unprojected term. The normal part is unchanged, so a flat
+//! wall's normal force on a particle is too. The
 //! reaction on a body is the same term negated, so Newton's third law holds pair by pair and a
 //! body's pressure torque comes only from forces along its normals (none on a ball).
 //!

@@ -171,7 +171,7 @@ fn least_spread(c: [f64; 6]) -> [f32; 4] {
     let p1 = e * e + f * f + g * g;
     let p2 = (a - q).powi(2) + (b - q).powi(2) + (d - q).powi(2) + 2.0 * p1;
     let p = (p2 / 6.0).sqrt();
-    if !(p > 1e-12 * q.abs().max(1e-300)) {
+    if p.is_nan() || p <= 1e-12 * q.abs().max(1e-300) {
         // isotropic (or empty): no direction of least spread
         return [0.0; 4];
     }
@@ -182,7 +182,7 @@ fn least_spread(c: [f64; 6]) -> [f32; 4] {
     let l1 = q + 2.0 * p * phi.cos();
     let l3 = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
     let l2 = 3.0 * q - l1 - l3;
-    if !(l2 >= LINE_RATIO as f64 * l1) {
+    if l2.is_nan() || l2 < LINE_RATIO as f64 * l1 {
         return [0.0; 4];
     }
     // rows of c - l3 I; the eigenvector is orthogonal to all of them
@@ -198,7 +198,7 @@ fn least_spread(c: [f64; 6]) -> [f32; 4] {
         .into_iter()
         .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2], v))
         .fold((0.0, [0.0; 3]), |m, x| if x.0 > m.0 { x } else { m });
-    if !(best.0 > 0.0) {
+    if best.0.is_nan() || best.0 <= 0.0 {
         return [0.0; 4];
     }
     let n = best.0.sqrt();

@@ -560,7 +560,8 @@ impl BoundaryPairInput {
 /// tangential part that varies with the particle's position along the wall (the lattice's
 /// corrugation) and holds fluid like static friction; friction belongs to the viscosity term
 /// alone. The normal part is unchanged, so a flat wall's normal force on a particle is too.
-/// For `w = 0` (a sample with no surface around it) the term is not projected.
+/// For `w = 0` (a sample with no surface around it, or of an object with friction) the term is
+/// not projected.
 #[inline(always)]
 pub(crate) fn boundary_pair_acc(
     eqs: &Eqs,

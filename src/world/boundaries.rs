@@ -200,7 +200,7 @@ impl FluidWorld {
         let mut v2 = 0.0f32;
         let samples = b.rows.iter().zip(b.samples.points());
         for ((&slot, &local), n) in samples.zip(b.samples.normals()) {
-            self.bnormal[slot as usize] = world_normal(motion.pose, n);
+            self.bnormal[slot as usize] = world_normal(motion.pose, n, b.options.friction);
             let row = &mut self.brows[slot as usize];
             let x = motion.pose * local;
             let v = motion.velocity_at(x);
@@ -302,7 +302,7 @@ impl FluidWorld {
                 row.0[3] = rho0 * v;
                 row.0[7] = b.options.friction * nu;
                 rows.push(row);
-                normals.push(world_normal(b.motion.pose, n));
+                normals.push(world_normal(b.motion.pose, n, b.options.friction));
                 owner.push(k as u32);
             }
         }
@@ -425,9 +425,12 @@ impl FluidWorld {
 
 /// A sample's normal ([`BoundarySamples::normals`]) in the world frame of an object at `pose`.
 #[inline]
-fn world_normal(pose: Pose, n: &[f32; 4]) -> [f32; 4] {
+/// Only free-slip objects (`friction == 0`) get their pressure projected (`w = n[3]`); others
+/// keep the unprojected Akinci term (`w = 0`): see the [`crate::boundary`] module docs.
+fn world_normal(pose: Pose, n: &[f32; 4], friction: f32) -> [f32; 4] {
     let v = pose.rotation * Vector::new(n[0], n[1], n[2]);
-    [v.x, v.y, v.z, n[3]]
+    let w = if friction > 0.0 { 0.0 } else { n[3] };
+    [v.x, v.y, v.z, w]
 }
 
 /// The solid of a box tank: its walls ([`crate::boundary::box_tank_walls`]) as one compound.
