@@ -17,10 +17,10 @@ use sleepy_sph::{BoundaryOptions, FluidWorld};
 const SPACING: f32 = 0.02;
 /// Initial water depth (the block fills `0..DEPTH`).
 const DEPTH: f32 = 0.5;
-/// Tank cross-section (x and z), 20 particles across. The wall samples' lattice carries some of
-/// the weight of the particles next to the walls (their corrugation acts like static friction),
-/// so the pressure is measured in the core, `WALL_MARGIN` from the walls; in a 10-particle-wide
-/// column that support reaches the core and its pressure gradient is about 9 % low.
+/// Tank cross-section (x and z), 20 particles across. The particles next to a wall are over-
+/// and under-pressured in alternating rings (+45 %, -20 %, +7 % at mid depth;
+/// `tests/hydrostatic_section.rs`), so the pressure is measured in the core, `WALL_MARGIN` from
+/// the walls.
 const WIDTH: f32 = 0.4;
 /// Pressures are averaged over particles at least this far from the side walls.
 const WALL_MARGIN: f32 = 0.1;
