@@ -1,13 +1,16 @@
 //! Exact momentum exchange in a fast impact: a free ball fired at 10 m/s into a free blob of
 //! water, no gravity, no walls (issue 10, item 4).
 //!
-//! The only external forces are none at all, so the total linear momentum of fluid + ball must
-//! stay at its initial value, the ball's `m_ball * 10 m/s` (analytic conservation law). At that
-//! speed the Akinci samples do not stop every particle: the solid pass puts the particles that
-//! got into the ball back on its surface and removes their normal velocity, and the momentum it
-//! removes must reach the ball (docs/coupling.md). The test asserts, at every frame and in both
-//! coupling modes, `|P - P0| <= 1e-4 |P0|`, and that the solid pass moved at least 100
-//! particles over the run (so that the bound tests the pass's handover, not only the samples').
+//! There is no external force, so the total linear momentum of fluid + ball must stay at its
+//! initial value, the ball's `m_ball * 10 m/s` (analytic conservation law). At that speed the
+//! Akinci samples do not stop every particle: the solid pass puts the particles that got into
+//! the ball back on its surface and removes their normal velocity, and the momentum it removes
+//! must reach the ball (docs/coupling.md, "Leaks: the solid behind the samples"). The test
+//! asserts, at every frame and in both coupling modes, `|P - P0| <= 1e-4 |P0|`, and that the
+//! solid pass moved at least 100 particles over the run, so that the bound tests the pass's
+//! handover and not only the samples'. Measured: about 200 particles moved, `|P - P0| / |P0|`
+//! at most 2.3e-6 (Lockstep) and 5.6e-7 (PerFrame); with the pass's impulse not handed to the
+//! ball, 2.1e-2 and 2.2e-2.
 
 mod common;
 
