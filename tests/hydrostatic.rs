@@ -255,9 +255,14 @@ fn hydrostatic_with(walls: Walls) {
         "hydrostatic pressure (analytic p = rho0 g d, d the depth of the mass above) off by more \
          than 5 % of rho0 g H = {scale:.1} Pa: {rows:?}"
     );
+    // analytic rest state: rho = rho0 (1 + p gamma / (rho0 c^2))^(1/gamma) with p = rho0 g d,
+    // averaged over the column: 0.00258 (c = 30.7 m/s). Measured 0.0029 (sampled walls) and
+    // 0.0028 (wall-weight walls) on both the AVX2 and the scalar path, the excess from the
+    // overdense particles next to the walls; 0.0031 is the bound of
+    // tests/hydrostatic_section.rs (largest measured plus twice the paths' difference)
     assert!(
-        mean_err <= 0.01,
-        "mean density error {mean_err:.4} > 1 % (analytic rest state: rho = rho0 (1 + p gamma / \
-         (rho0 c^2))^(1/gamma), about 0.5 % at the floor)"
+        mean_err <= 0.0031,
+        "mean density error {mean_err:.5} > 0.0031 (analytic rest state 0.00258; measured \
+         0.0028-0.0029)"
     );
 }
