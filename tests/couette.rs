@@ -23,13 +23,10 @@ pub const COUETTE: Channel = Channel {
     wall_speed: 1.0,
 };
 
-/// Dimensionless times `nu t / d^2` of the comparison: the first two are times of Morris et
-/// al.'s figure, the last is steady within `exp(-pi^2) = 5e-5 V0`.
-const TAUS: [f64; 3] = [0.0225, 0.1125, 1.0];
-
-/// Compares the slab-averaged velocity profile with the analytic series at three times: RMS
-/// error at most 5 % of the wall speed at each. Also checks that `viscosity_alpha` maps to the
-/// kinematic viscosity `alpha h c_s / 10` and prints the `nu` of the default `alpha = 0.02`.
+/// Compares the slab-averaged velocity profile with the analytic series at the three times of
+/// `channel::TAUS`: RMS error at most 5 % of the wall speed at each. Also checks that
+/// `viscosity_alpha` maps to the kinematic viscosity `alpha h c_s / 10` and prints the `nu` of
+/// the default `alpha = 0.02`.
 #[test]
 fn couette() {
     let ch = COUETTE;
@@ -44,30 +41,9 @@ fn couette() {
         world.simd_in_use()
     );
     alpha_equivalence(&ch);
-    let mut worst = 0.0f64;
-    let mut errors = Vec::new();
-    for tau in TAUS {
-        let t = tau * d * d / nu;
-        channel::run_to(&mut world, t);
-        let prof = channel::profile(&world, &ch, |y| channel::couette(y, t, d, v0, nu));
-        let e = channel::rms(&prof) / v0;
-        println!(
-            "tau = {tau}: t = {t:.5} s, {} steps, RMS error {:.4} V0",
-            world.steps(),
-            e
-        );
-        for (y, u, ex) in &prof {
-            println!(
-                "   y/d = {:.3}  u = {:.4}  exact = {:.4}",
-                y / d,
-                u / v0,
-                ex / v0
-            );
-        }
-        worst = worst.max(e);
-        errors.push((tau, e));
-    }
-    println!("worst RMS error {worst:.4} V0");
+    let errors = channel::compare(&mut world, &ch, v0, "V0", |y, t| {
+        channel::couette(y, t, d, v0, nu)
+    });
     for (tau, e) in errors {
         assert!(
             e <= 0.05,

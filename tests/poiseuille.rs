@@ -22,12 +22,9 @@ pub const POISEUILLE: Channel = Channel {
     wall_speed: 0.0,
 };
 
-/// Dimensionless times `nu t / d^2` of the comparison: the first two are times of Morris et
-/// al.'s figure, the last is steady within `exp(-pi^2)` of the transient.
-const TAUS: [f64; 3] = [0.0225, 0.1125, 1.0];
-
-/// Compares the slab-averaged velocity profile with the analytic series at three times: RMS
-/// error at most 5 % of the steady centre-line speed `F d^2 / (8 nu)` at each.
+/// Compares the slab-averaged velocity profile with the analytic series at the three times of
+/// `channel::TAUS`: RMS error at most 5 % of the steady centre-line speed `F d^2 / (8 nu)` at
+/// each.
 ///
 /// Measured: 0.9 %, 3.4 %, 8.2 % (AVX2 and scalar alike): the plates slip. A sample carries the
 /// wall's own velocity, so the friction imposes no-slip at the first sample layer, half a
@@ -50,30 +47,9 @@ fn poiseuille() {
         world.simd_in_use(),
         0.02 * ch.spacing * ch.c_s / 10.0
     );
-    let mut worst = 0.0f64;
-    let mut errors = Vec::new();
-    for tau in TAUS {
-        let t = tau * d * d / nu;
-        channel::run_to(&mut world, t);
-        let prof = channel::profile(&world, &ch, |y| channel::poiseuille(y, t, d, f, nu));
-        let e = channel::rms(&prof) / u_max;
-        println!(
-            "tau = {tau}: t = {t:.5} s, {} steps, RMS error {:.4} u_max",
-            world.steps(),
-            e
-        );
-        for (y, u, ex) in &prof {
-            println!(
-                "   y/d = {:.3}  u = {:.4}  exact = {:.4}",
-                y / d,
-                u / u_max,
-                ex / u_max
-            );
-        }
-        worst = worst.max(e);
-        errors.push((tau, e));
-    }
-    println!("worst RMS error {worst:.4} u_max");
+    let errors = channel::compare(&mut world, &ch, u_max, "u_max", |y, t| {
+        channel::poiseuille(y, t, d, f, nu)
+    });
     for (tau, e) in errors {
         assert!(
             e <= 0.05,

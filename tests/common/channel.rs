@@ -194,3 +194,44 @@ pub fn rms(profile: &[(f64, f64, f64)]) -> f64 {
     let s: f64 = profile.iter().map(|e| (e.1 - e.2).powi(2)).sum();
     (s / profile.len() as f64).sqrt()
 }
+
+/// Dimensionless times `nu t / d^2` of the comparison: the first two are times of Morris et
+/// al.'s figure, the last is steady within `exp(-pi^2)` of the transient.
+pub const TAUS: [f64; 3] = [0.0225, 0.1125, 1.0];
+
+/// Runs `world` through [`TAUS`] and compares the slab-averaged profile with `exact(y, t)` at
+/// each; prints the profiles and returns `(tau, RMS error / scale)` per time. `unit` names the
+/// scale in the printout (`V0`, `u_max`).
+pub fn compare(
+    world: &mut FluidWorld,
+    ch: &Channel,
+    scale: f64,
+    unit: &str,
+    exact: impl Fn(f64, f64) -> f64,
+) -> Vec<(f64, f64)> {
+    let d = ch.width() as f64;
+    let nu = ch.nu as f64;
+    let mut errors = Vec::new();
+    for tau in TAUS {
+        let t = tau * d * d / nu;
+        run_to(world, t);
+        let prof = profile(world, ch, |y| exact(y, t));
+        let e = rms(&prof) / scale;
+        println!(
+            "tau = {tau}: t = {t:.5} s, {} steps, RMS error {e:.4} {unit}",
+            world.steps()
+        );
+        for (y, u, ex) in &prof {
+            println!(
+                "   y/d = {:.3}  u = {:.4}  exact = {:.4}",
+                y / d,
+                u / scale,
+                ex / scale
+            );
+        }
+        errors.push((tau, e));
+    }
+    let worst = errors.iter().map(|e| e.1).fold(0.0, f64::max);
+    println!("worst RMS error {worst:.4} {unit}");
+    errors
+}
