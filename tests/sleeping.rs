@@ -530,3 +530,72 @@ fn classification_invariants() {
         );
     }
 }
+
+/// A settled column held by a gate (a wall of boundary samples), fully asleep; remove the gate:
+/// the column must collapse as a dam break does. Analytic expectation for a column 0.2 m wide
+/// and 0.3 m high, by Martin & Moyce's (1952) Table 6 scaling: 0.3 s after the release the
+/// residual height at the back wall is under half the initial height, so every particle that
+/// started in the top third has fallen, and the surge front is beyond 1.5 column widths.
+/// Before removing a boundary woke the fluid it held, nothing moved at all (the pool slept on,
+/// hanging in the air against the missing gate).
+#[test]
+fn gate_removed_water_flows() {
+    let s = 0.02;
+    let (a, h) = (0.2f32, 0.3f32);
+    let size = Vector::new(0.8, 0.4, 0.1);
+    let mut w = FluidWorld::builder()
+        .spacing(s)
+        .sleep(SleepMode::Adaptive(AdaptiveSleep::default()))
+        .build()
+        .expect("valid parameters");
+    w.add_box_tank(Vector::ZERO, size, BoundaryOptions::default())
+        .expect("tank");
+    // the gate: a lattice plane 0.6 spacing behind the column's face x = a, across the tank
+    let inset = sleepy_sph::boundary::SAMPLE_INSET * s;
+    let mut gate = Vec::new();
+    for j in 0..=(size.y / s).round() as i32 {
+        for k in 0..=(size.z / s).round() as i32 {
+            gate.push(Vector::new(a + inset, j as f32 * s, k as f32 * s));
+        }
+    }
+    let gate = w
+        .add_boundary(
+            sleepy_sph::boundary::BoundarySamples::from_points(gate, s),
+            sleepy_sph::math::Pose::IDENTITY,
+            BoundaryOptions::default(),
+        )
+        .expect("gate");
+    w.add_block(Vector::ZERO, Vector::new(a, h, size.z))
+        .expect("column");
+    let t_sleep = settle_to_sleep(&mut w, 0.5, 6.0);
+    let top: Vec<(u32, f32)> = w
+        .particles()
+        .filter(|p| p.position.y > 2.0 * h / 3.0)
+        .map(|p| (p.id, p.position.y))
+        .collect();
+    w.remove_boundary(gate).expect("gate exists");
+    let start = w.time();
+    while w.time() < start + 0.3 {
+        w.step_frame(0.01).expect("step");
+    }
+    let front = w.particles().map(|p| p.position.x).fold(0.0f32, f32::max);
+    let still_high = top
+        .iter()
+        .filter(|(id, y0)| w.particle(*id).expect("live").position.y > y0 - 0.05)
+        .count();
+    println!(
+        "asleep at {t_sleep:.2} s; 0.3 s after the gate went: front at x = {front:.3} m, {} of {} \
+         top-third particles fell less than 0.05 m; states {:?}",
+        still_high,
+        top.len(),
+        w.state_counts()
+    );
+    assert!(
+        front > 1.5 * a,
+        "the water did not flow out: front at {front} m"
+    );
+    assert_eq!(
+        still_high, 0,
+        "{still_high} particles stayed up where the gate held them"
+    );
+}

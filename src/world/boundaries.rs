@@ -171,10 +171,13 @@ impl FluidWorld {
         Ok(BoundaryHandle(self.boundaries.len() as u32 - 1))
     }
 
-    /// Removes a boundary object. Sleeping fluid it supported is not woken here (remove the
-    /// object, then the fluid near it re-evaluates at the next compaction).
+    /// Removes a boundary object. The sleeping fluid within reach of its samples is woken
+    /// ([`FluidWorld::wake_near_boundary`]), so water it held flows.
     pub fn remove_boundary(&mut self, handle: BoundaryHandle) -> SphResult<()> {
         self.object(handle)?;
+        // the sleeping fluid it held must feel that it is gone: wake what its samples reach
+        // (the rest follows through the classification, as behind a moving body)
+        self.wake_near_boundary(handle)?;
         self.boundaries[handle.0 as usize] = None;
         self.n_solids = self
             .boundaries
