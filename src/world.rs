@@ -574,10 +574,12 @@ impl FluidWorld {
         for &id in ids {
             slots.push(self.index(id)?);
         }
-        let r2 = {
-            let r = self.search_radius();
-            r * r
-        };
+        // the grids hold the slots as they were last binned; slots only move when the grids
+        // are rebuilt, so they stay usable after additions and earlier removals (a particle
+        // moved at most `drift` since it was binned, a sleeping one not at all)
+        let reach = self.search_radius() + self.drift;
+        let r2 = reach * reach;
+        let mut near = std::mem::take(&mut self.wake_scratch);
         for &i in &slots {
             if self.particles.state[i] == DEAD {
                 continue;
@@ -585,25 +587,24 @@ impl FluidWorld {
             // wake the neighbours: they may have lost their support
             if self.sleep != SleepMode::Off {
                 let x = self.particles.rows[i].pos();
-                let mut near = Vec::new();
+                near.clear();
                 let mut visit = |g: &UniformGrid, off: usize, rows: &[Row]| {
-                    g.for_each_span(
-                        x,
-                        self.kernel.support() * (1.0 + self.solver.neighbor_skin),
-                        |a, b| {
-                            for (k, r) in rows[a + off..b + off].iter().enumerate() {
-                                if (r.pos() - x).length_squared() < r2 {
-                                    near.push(a + off + k);
-                                }
+                    if g.is_empty() {
+                        return;
+                    }
+                    g.for_each_span(x, reach.min(2.0 * g.cell_size()), |a, b| {
+                        let (a, b) = ((a + off).min(rows.len()), (b + off).min(rows.len()));
+                        for (k, r) in rows[a..b].iter().enumerate() {
+                            if (r.pos() - x).length_squared() < r2 {
+                                near.push((a + k) as u32);
                             }
-                        },
-                    );
+                        }
+                    });
                 };
-                if self.lists_valid {
-                    visit(&self.sgrid, 0, &self.particles.rows);
-                    visit(&self.grid, self.n_static, &self.particles.rows);
-                }
-                for j in near {
+                visit(&self.sgrid, 0, &self.particles.rows);
+                visit(&self.grid, self.n_static, &self.particles.rows);
+                for &j in &near {
+                    let j = j as usize;
                     let st = self.particles.state[j];
                     if st == ParticleState::Asleep as u8 {
                         self.particles.state[j] = ParticleState::Intermediate as u8;
@@ -616,6 +617,7 @@ impl FluidWorld {
             self.particles.index_of_id[id as usize] = NO_INDEX;
             self.n_dead += 1;
         }
+        self.wake_scratch = near;
         self.needs_compaction = true;
         self.lists_valid = false;
         Ok(())

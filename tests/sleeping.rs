@@ -192,6 +192,54 @@ fn drain_no_hanging() {
     );
 }
 
+/// As `drain_no_hanging`, with the bottom half removed in two calls between the same two steps
+/// (the second call comes after the first has invalidated the neighbour lists, as a drain that
+/// runs after an emitter in the same frame): again every remaining particle must fall into the
+/// gap (free fall over 0.2 m takes 0.2 s). Before the fix the second call woke nobody.
+#[test]
+fn drain_twice_no_hanging() {
+    let s = 0.02;
+    let mut w = pool(
+        s,
+        Vector::new(0.2, 0.6, 0.2),
+        0.4,
+        SleepMode::Adaptive(AdaptiveSleep::default()),
+    );
+    let t_sleep = settle_to_sleep(&mut w, 0.5, 6.0);
+    let band = |w: &FluidWorld, lo: f32, hi: f32| -> Vec<u32> {
+        w.particles()
+            .filter(|p| p.position.y >= lo && p.position.y < hi)
+            .map(|p| p.id)
+            .collect()
+    };
+    let first = band(&w, 0.0, 0.1);
+    let second = band(&w, 0.1, 0.2);
+    w.remove_particles(&first).expect("ids exist");
+    w.remove_particles(&second).expect("ids exist");
+    let start = w.time();
+    let y0: std::collections::HashMap<u32, f32> =
+        w.particles().map(|p| (p.id, p.position.y)).collect();
+    let mut min_y = y0.clone();
+    while w.time() < start + 0.4 {
+        w.step_frame(0.01).expect("step");
+        for p in w.particles() {
+            let m = min_y.get_mut(&p.id).expect("same particles");
+            *m = m.min(p.position.y);
+        }
+    }
+    let frozen = y0.keys().filter(|id| y0[*id] - min_y[*id] < 0.15).count();
+    println!(
+        "asleep at {t_sleep:.2} s; removed {} + {}; {frozen} of {} fell less than 0.15 m",
+        first.len(),
+        second.len(),
+        y0.len()
+    );
+    assert_eq!(
+        frozen, 0,
+        "{frozen} particles did not fall into the drained gap"
+    );
+}
+
 /// A blob dropped onto the middle of a sleeping pool wakes the region it hits; 0.1 s after the
 /// impact at least half of the particles more than 20 spacings from it still sleep; once the
 /// motion dies the whole pool sleeps again.
