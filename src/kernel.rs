@@ -10,7 +10,7 @@
 //!
 //! written branch-free as `sigma * (max(2 - q, 0)^3 / 4 - max(1 - q, 0)^3)`. The support
 //! radius is `2 h`; this crate uses `h = spacing`, so the support is twice the particle
-//! spacing (DESIGN §3).
+//! spacing (README, "The physics, briefly").
 
 use crate::math::Vector;
 

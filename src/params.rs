@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 /// How the stiffness of the Tait equation is chosen.
 ///
-/// The stiffness is `B = rho0 c_s^2 / gamma` (DESIGN §3), so it is set through a speed of sound
+/// The stiffness is `B = rho0 c_s^2 / gamma` (README, "The physics, briefly"), so it is set through a speed of sound
 /// `c_s`. About ten times the highest speed in the flow keeps the density error near 1 %.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
@@ -408,7 +408,7 @@ pub struct PaperSleep {
     /// `D`, in spacings.
     pub surface_distance: f32,
     /// An Awake particle whose own kinetic energy is at least this (in `m g spacing`) makes its
-    /// neighbours Awake (the flood fill, DESIGN §3).
+    /// neighbours Awake (the flood fill, docs/sleeping.md).
     pub flood_energy: f32,
 }
 

@@ -231,7 +231,7 @@ fn colliders_added_and_removed() {
     assert!(coupling.boundary_of(floor).is_none());
 }
 
-/// A body moving into sleeping fluid wakes it (DESIGN §5): once a ball dropped into a pool at
+/// A body moving into sleeping fluid wakes it (docs/coupling.md): once a ball dropped into a pool at
 /// rest is below the surface, no particle within the kernel support of its surface is anything
 /// but Awake, and none is inside it.
 #[test]

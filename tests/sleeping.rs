@@ -457,7 +457,7 @@ fn classification_adaptive_mode() {
 /// - no particle is Asleep within the support of a particle that is Awake and was Awake at the
 ///   step before (such a particle had a neighbour list at the classification, so its
 ///   neighbours cannot have been missed; a particle woken by the flood fill this step marks its
-///   neighbours from the next step on, DESIGN §3);
+///   neighbours from the next step on, docs/sleeping.md);
 /// - every Intermediate particle has an Awake particle within its support.
 ///
 /// Distances are taken after the step's integration, so each side gets the margin

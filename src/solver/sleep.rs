@@ -1,5 +1,5 @@
 //! Classification of particles into Awake, Intermediate and Asleep (paper §4.1, §4.3,
-//! Algorithm 2; DESIGN §3).
+//! Algorithm 2; docs/sleeping.md).
 //!
 //! Runs at the start of a step on the active set (the Awake and Intermediate particles, which
 //! have fresh densities, pressures and centroid distances from the last step):

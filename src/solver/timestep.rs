@@ -1,4 +1,4 @@
-//! The adaptive time step (DESIGN §3).
+//! The adaptive time step (README, "The physics, briefly").
 
 use crate::params::SolverParams;
 

@@ -475,7 +475,7 @@ pub(super) fn box_walls(
 
 impl FluidWorld {
     /// Wakes the sleeping fluid within the kernel support of a boundary object's samples (a
-    /// moving body must not move through fluid that does not react; DESIGN §5). With sleeping
+    /// moving body must not move through fluid that does not react; docs/coupling.md). With sleeping
     /// off it does nothing. Returns how many particles were woken; they join the active set at
     /// the next step.
     pub fn wake_near_boundary(&mut self, handle: BoundaryHandle) -> SphResult<usize> {
