@@ -145,6 +145,23 @@ fn settled_pool_still() {
     assert_eq!(processed, 0, "a sleeping pool must cost nothing");
 }
 
+/// Steps `world` for `duration` s in 0.01 s frames; returns how far each particle fell at most
+/// below where it started (m).
+fn fall_over(world: &mut FluidWorld, duration: f64) -> Vec<f32> {
+    let start = world.time();
+    let y0: std::collections::BTreeMap<u32, f32> =
+        world.particles().map(|p| (p.id, p.position.y)).collect();
+    let mut min_y = y0.clone();
+    while world.time() < start + duration {
+        world.step_frame(0.01).expect("step");
+        for p in world.particles() {
+            let m = min_y.get_mut(&p.id).expect("same particles");
+            *m = m.min(p.position.y);
+        }
+    }
+    y0.iter().map(|(id, y)| y - min_y[id]).collect()
+}
+
 /// A settled column, fully asleep; remove its bottom half: the rest must fall, nothing may stay
 /// frozen in the air.
 #[test]
@@ -165,21 +182,10 @@ fn drain_no_hanging() {
     let n0 = w.num_particles();
     w.remove_particles(&bottom).expect("ids exist");
     assert_eq!(w.num_particles(), n0 - bottom.len());
-    let start = w.time();
-    let y0: std::collections::HashMap<u32, f32> =
-        w.particles().map(|p| (p.id, p.position.y)).collect();
-    let mut min_y = y0.clone();
     // free fall over the 0.2 m gap takes 0.2 s
-    while w.time() < start + 0.4 {
-        w.step_frame(0.01).expect("step");
-        for p in w.particles() {
-            let m = min_y.get_mut(&p.id).expect("same particles");
-            *m = m.min(p.position.y);
-        }
-    }
-    let fell = |id: &u32| y0[id] - min_y[id];
-    let least = y0.keys().map(fell).fold(f32::INFINITY, f32::min);
-    let frozen = y0.keys().filter(|id| fell(id) < 0.15).count();
+    let fell = fall_over(&mut w, 0.4);
+    let least = fell.iter().copied().fold(f32::INFINITY, f32::min);
+    let frozen = fell.iter().filter(|&&f| f < 0.15).count();
     println!(
         "asleep at {t_sleep:.2} s; removed {} of {n0}; within 0.4 s every remaining particle fell \
          at least {least:.3} m ({frozen} fell less than 0.15 m)",
@@ -216,23 +222,13 @@ fn drain_twice_no_hanging() {
     let second = band(&w, 0.1, 0.2);
     w.remove_particles(&first).expect("ids exist");
     w.remove_particles(&second).expect("ids exist");
-    let start = w.time();
-    let y0: std::collections::HashMap<u32, f32> =
-        w.particles().map(|p| (p.id, p.position.y)).collect();
-    let mut min_y = y0.clone();
-    while w.time() < start + 0.4 {
-        w.step_frame(0.01).expect("step");
-        for p in w.particles() {
-            let m = min_y.get_mut(&p.id).expect("same particles");
-            *m = m.min(p.position.y);
-        }
-    }
-    let frozen = y0.keys().filter(|id| y0[*id] - min_y[*id] < 0.15).count();
+    let fell = fall_over(&mut w, 0.4);
+    let frozen = fell.iter().filter(|&&f| f < 0.15).count();
     println!(
         "asleep at {t_sleep:.2} s; removed {} + {}; {frozen} of {} fell less than 0.15 m",
         first.len(),
         second.len(),
-        y0.len()
+        fell.len()
     );
     assert_eq!(
         frozen, 0,
