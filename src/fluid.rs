@@ -70,6 +70,9 @@ pub(crate) mod flag {
     /// one: Awake in the next classification whatever its criteria say (bit 8 is the
     /// classification's own).
     pub const WOKEN: u8 = 16;
+    /// Fell asleep in this step's classification (set by it, read after it by the recording
+    /// of the forces of sleeping fluid, `world/resting.rs`, cleared by the next one).
+    pub const FELL_ASLEEP: u8 = 32;
 }
 
 /// Per-particle data of the sleeping criteria (empty when sleeping is off).

@@ -17,6 +17,7 @@ mod active_set;
 mod boundaries;
 mod boundary_set;
 mod periodic;
+mod resting;
 mod snapshot;
 mod step;
 

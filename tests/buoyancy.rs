@@ -229,21 +229,9 @@ struct Sample {
 /// water-level count, and the distance from its centre down to its lowest point.
 type Tracked<'a> = (&'a str, RigidBodyHandle, f32, f32);
 
-/// The still-water level measured by the mass above a reference height: `y_ref` plus the rest
-/// volume (particles times `S^3`) of the fluid above `y_ref`, outside the square footprint of
-/// half-size `half` around `centre`, over that region's area (the tank's floor area `area`
-/// minus the footprint). Hydrostatics puts a floating body's bottom at the depth where the mass
-/// above (per area) matches it, so this is the level its draft is measured from; the fluid's
-/// compression below `y_ref` does not enter.
+/// The still-water level around a body: [`common::level_by_mass`] at spacing `S`.
 fn level_around(fluid: &FluidWorld, y_ref: f32, centre: Vector, half: f32, area: f64) -> f64 {
-    let n = fluid
-        .particles()
-        .filter(|p| {
-            let d = p.position - centre;
-            p.position.y > y_ref && (d.x.abs() >= half || d.z.abs() >= half)
-        })
-        .count();
-    y_ref as f64 + n as f64 * (S as f64).powi(3) / (area - 4.0 * (half as f64).powi(2))
+    common::level_by_mass(fluid, S, y_ref, centre, half, area)
 }
 
 /// Runs `seconds` of coupled frames (undamped), recording `bodies` every frame and printing

@@ -21,8 +21,10 @@
 //! adds the fluid's, never waking the body); push such bodies yourself with impulses. Sleeping
 //! bodies are left untouched and their samples stay where they are.
 
+mod displace;
 mod registry;
 mod tank;
+mod wake;
 
 use crate::error::{SphError, SphResult};
 use crate::math::{Pose, Vector};
@@ -43,8 +45,10 @@ use std::collections::BTreeMap;
 /// sums run in a reproducible order.
 type Raw = (u32, u32);
 
+pub use displace::DISPLACE_GAP;
 pub use registry::CoupledCollider;
 pub use tank::box_tank_colliders;
+pub use wake::{BodyWake, SleepingLoad};
 
 /// How the fluid's substeps and Rapier's steps interleave.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -103,6 +107,11 @@ pub struct CouplingOptions {
     pub region: Option<(Vector, Vector)>,
     /// Model of the cuboid colliders of fixed bodies (walls, tank sides, obstacles).
     pub fixed_cuboids: BoundaryModel,
+    /// When the fluid wakes a dynamic body that Rapier put to sleep; `None`: never.
+    pub body_wake: Option<BodyWake>,
+    /// A collider with a solid that is coupled where fluid already is removes the particles
+    /// inside it (and closer than [`DISPLACE_GAP`] spacings to its surface). Default on.
+    pub displace_fluid: bool,
 }
 
 impl Default for CouplingOptions {
@@ -112,6 +121,8 @@ impl Default for CouplingOptions {
             measure_fixed: false,
             region: None,
             fixed_cuboids: BoundaryModel::Sampled,
+            body_wake: Some(BodyWake::default()),
+            displace_fluid: true,
         }
     }
 }
@@ -160,6 +171,11 @@ pub struct CoupledFrame {
     pub fluid: FrameReport,
     /// Rapier steps taken (one per substep in `Lockstep`, one in `PerFrame`).
     pub rapier_steps: u32,
+    /// Sleeping bodies the fluid woke ([`CouplingOptions::body_wake`]).
+    pub bodies_woken: u32,
+    /// Fluid particles removed because a collider coupled in this frame occupies them
+    /// ([`CouplingOptions::displace_fluid`]).
+    pub displaced_particles: usize,
 }
 
 /// The coupling between one [`FluidWorld`] and one Rapier world.
@@ -182,6 +198,9 @@ pub struct RapierCoupling {
     /// Impulse and angular impulse summed over the current frame, per body.
     #[serde(with = "as_pairs")]
     impulses: BTreeMap<Raw, [f64; 6]>,
+    /// The watched dynamic bodies (the fluid may wake them), per body.
+    #[serde(with = "as_pairs", default)]
+    watch: BTreeMap<Raw, wake::BodyWatch>,
 }
 
 /// Maps with tuple keys as sequences of pairs (JSON keys must be strings).
@@ -217,6 +236,7 @@ impl RapierCoupling {
             coupled: BTreeMap::new(),
             forces: BTreeMap::new(),
             impulses: BTreeMap::new(),
+            watch: BTreeMap::new(),
         }
     }
 
@@ -285,6 +305,15 @@ impl RapierCoupling {
             .map(|(h, f)| (RigidBodyHandle::from_raw_parts(h.0, h.1), *f))
     }
 
+    /// How far the fluid's load on a body that Rapier put to sleep has moved since it fell
+    /// asleep (what [`CouplingOptions::body_wake`] compares with its thresholds). `None` for
+    /// an awake body, one not watched, or with `body_wake` off.
+    pub fn sleeping_load(&self, body: RigidBodyHandle) -> Option<SleepingLoad> {
+        self.watch
+            .get(&body.into_raw_parts())
+            .and_then(|w| w.sleeping_load())
+    }
+
     /// The boundary object a coupled collider became in the fluid world.
     pub fn boundary_of(&self, collider: ColliderHandle) -> Option<BoundaryHandle> {
         self.coupled
@@ -336,19 +365,23 @@ impl RapierCoupling {
         events: &dyn EventHandler,
     ) -> SphResult<CoupledFrame> {
         check_frame_dt(frame_dt)?;
+        self.check_options()?;
         fluid.set_gravity(sets.gravity)?;
-        self.sync(fluid, sets.bodies, sets.colliders)?;
+        let displaced = self.sync(fluid, sets.bodies, sets.colliders)?;
         let user_dt = sets.integration_parameters.dt;
         let result = match self.mode {
             CouplingMode::PerFrame => {
-                let report = self.fluid_frame(fluid, sets.bodies, sets.colliders, frame_dt);
+                let report =
+                    self.fluid_frame(fluid, sets.bodies, sets.colliders, sets.gravity, frame_dt);
                 match report {
-                    Ok(fluid_report) => {
+                    Ok((fluid_report, bodies_woken)) => {
                         sets.integration_parameters.dt = frame_dt;
                         rapier_step(&mut sets, hooks, events);
                         Ok(CoupledFrame {
                             fluid: fluid_report,
                             rapier_steps: 1,
+                            bodies_woken,
+                            displaced_particles: 0,
                         })
                     }
                     Err(e) => Err(e),
@@ -359,7 +392,25 @@ impl RapierCoupling {
             }
         };
         sets.integration_parameters.dt = user_dt;
-        result
+        result.map(|mut f| {
+            f.displaced_particles = displaced;
+            f
+        })
+    }
+
+    /// Checks the options before anything runs on them.
+    fn check_options(&self) -> SphResult<()> {
+        if let Some(w) = &self.options.body_wake {
+            w.validate()?;
+        }
+        let f = self.options.friction;
+        if !(f.is_finite() && f >= 0.0) {
+            return Err(SphError::invalid(
+                "coupling.friction",
+                format!("must be finite and at least 0, got {f}"),
+            ));
+        }
+        Ok(())
     }
 
     /// The fluid's part of one frame, for programs that call Rapier's step themselves
@@ -382,9 +433,12 @@ impl RapierCoupling {
             ));
         }
         check_frame_dt(frame_dt)?;
+        self.check_options()?;
         fluid.set_gravity(gravity)?;
         self.sync(fluid, bodies, colliders)?;
-        self.fluid_frame(fluid, bodies, colliders, frame_dt)
+        Ok(self
+            .fluid_frame(fluid, bodies, colliders, gravity, frame_dt)?
+            .0)
     }
 
     /// One fluid substep of a coupled frame, at most `max_dt`: the coupled bodies placed where
@@ -406,7 +460,27 @@ impl RapierCoupling {
         }
         let s = fluid.substep(max_dt)?;
         self.accumulate(fluid, s.dt)?;
+        if let Some(opts) = &self.options.body_wake {
+            for w in self.watch.values_mut() {
+                w.observe(s.dt as f64, opts);
+            }
+        }
         Ok(s)
+    }
+
+    /// Refreshes the watched bodies' sleep state, weight and size (start of a substep in
+    /// `Lockstep`, of the frame in `PerFrame`).
+    fn refresh_watch(&mut self, bodies: &RigidBodySet, colliders: &ColliderSet, gravity: Vector) {
+        if self.options.body_wake.is_none() {
+            self.watch.clear();
+            return;
+        }
+        let pairs = self.coupled.iter().filter_map(|(h, c)| {
+            let b = c.body?;
+            c.measured
+                .then(|| (b, ColliderHandle::from_raw_parts(h.0, h.1)))
+        });
+        wake::refresh(&mut self.watch, pairs, bodies, colliders, gravity);
     }
 
     /// PerFrame: fluid substeps over `frame_dt` with predicted body motion, then the mean force
@@ -416,8 +490,10 @@ impl RapierCoupling {
         fluid: &mut FluidWorld,
         bodies: &mut RigidBodySet,
         colliders: &ColliderSet,
+        gravity: Vector,
         frame_dt: f32,
-    ) -> SphResult<FrameReport> {
+    ) -> SphResult<(FrameReport, u32)> {
+        self.refresh_watch(bodies, colliders, gravity);
         let starts = self.frame_starts(bodies, colliders);
         self.impulses.clear();
         let mut report = FrameReport::empty();
@@ -430,8 +506,9 @@ impl RapierCoupling {
             .iter()
             .map(|(h, j)| (*h, wrench_over(j, t.max(1e-30))))
             .collect();
+        let woken = wake::wake_decided(&mut self.watch, bodies);
         self.apply_forces(bodies);
-        Ok(report)
+        Ok((report, woken))
     }
 
     /// Lockstep: per fluid substep, place the bodies where Rapier has them, step the fluid,
@@ -446,8 +523,10 @@ impl RapierCoupling {
     ) -> SphResult<CoupledFrame> {
         let mut report = FrameReport::empty();
         let mut rapier_steps = 0;
+        let mut bodies_woken = 0;
         let cap = fluid.solver_params().max_substeps_per_frame;
         substeps_over(frame_dt, cap, &mut report, |t| {
+            self.refresh_watch(sets.bodies, sets.colliders, sets.gravity);
             let starts = self.frame_starts(sets.bodies, sets.colliders);
             self.impulses.clear();
             let s = self.coupled_substep(fluid, &starts, 0.0, (frame_dt as f64 - t) as f32)?;
@@ -456,6 +535,7 @@ impl RapierCoupling {
                 .iter()
                 .map(|(h, j)| (*h, wrench_over(j, s.dt as f64)))
                 .collect();
+            bodies_woken += wake::wake_decided(&mut self.watch, sets.bodies);
             self.apply_forces(sets.bodies);
             sets.integration_parameters.dt = s.dt;
             rapier_step(sets, hooks, events);
@@ -465,6 +545,8 @@ impl RapierCoupling {
         Ok(CoupledFrame {
             fluid: report,
             rapier_steps,
+            bodies_woken,
+            displaced_particles: 0,
         })
     }
 }

@@ -23,21 +23,29 @@ pub struct CoupledCollider {
     /// The wall-weight wall standing for it (fixed cuboids with
     /// [`super::BoundaryModel::WallWeight`]); its boundary object then has no samples.
     pub wall: Option<WallHandle>,
-    /// The body sleeps and its samples were placed at rest.
+    /// The body is still (asleep, or at rest where it was last placed) and its samples were
+    /// placed at rest.
     resting: bool,
+    /// Where the samples were last placed (translation, rotation xyzw), to tell a body at rest
+    /// (a kinematic body that does not move, which Rapier does not put to sleep) from a moving
+    /// one.
+    #[serde(default)]
+    placed: Option<[f32; 7]>,
 }
 
 impl RapierCoupling {
     /// Brings the registry up to date with Rapier's colliders: samples and adds the newly
     /// selected ones, removes the boundary objects of colliders that are gone or no longer
     /// selected. Called by every step; call it yourself to sample colliders before the first
-    /// step (sampling a large mesh takes a while).
+    /// step (sampling a large mesh takes a while). A newly coupled collider with a solid takes
+    /// the place of the fluid already there ([`super::CouplingOptions::displace_fluid`]):
+    /// returns the number of particles it removed.
     pub fn sync(
         &mut self,
         fluid: &mut FluidWorld,
         bodies: &RigidBodySet,
         colliders: &ColliderSet,
-    ) -> SphResult<()> {
+    ) -> SphResult<usize> {
         // removed or deselected
         let gone: Vec<Raw> = self
             .coupled
@@ -62,6 +70,7 @@ impl RapierCoupling {
         }
         // added
         let mut region = None;
+        let mut displaced = 0;
         for (h, c) in colliders.iter() {
             if self.coupled.contains_key(&h.into_raw_parts()) || !self.selects(h, c) {
                 continue;
@@ -70,9 +79,12 @@ impl RapierCoupling {
                 region = Some(self.options.region.or_else(|| fluid_region(fluid)));
             }
             let entry = self.register(fluid, bodies, h, c, region.unwrap())?;
+            if self.options.displace_fluid && fluid.boundary_has_solid(entry.boundary)? {
+                displaced += super::displace::displace_fluid(fluid, c)?;
+            }
             self.coupled.insert(h.into_raw_parts(), entry);
         }
-        Ok(())
+        Ok(displaced)
     }
 
     fn selects(&self, _h: ColliderHandle, c: &Collider) -> bool {
@@ -117,6 +129,7 @@ impl RapierCoupling {
                 measured: false,
                 wall: Some(wall),
                 resting: false,
+                placed: None,
             });
         }
         let mut opts = SamplingOptions::new(spacing);
@@ -169,11 +182,14 @@ impl RapierCoupling {
             measured,
             wall: None,
             resting: false,
+            placed: None,
         })
     }
 
-    /// The motion of every coupled collider that must be re-placed now: colliders of awake
-    /// non-fixed bodies, and once (at rest) those of bodies that fell asleep.
+    /// The motion of every coupled collider that must be re-placed now: colliders of moving
+    /// non-fixed bodies, and once (at rest) those of bodies that fell asleep or stopped. Only
+    /// a moving body wakes the fluid it reaches (`FrameStart::awake`): a body that sleeps in
+    /// Rapier, or stands still where it was last placed, lets the fluid around it sleep.
     pub(super) fn frame_starts(
         &mut self,
         bodies: &RigidBodySet,
@@ -189,12 +205,19 @@ impl RapierCoupling {
             if rb.is_fixed() {
                 continue;
             }
-            let sleeping = rb.is_sleeping();
-            if sleeping && c.resting {
+            let pose = *col.position();
+            let (t, r) = (pose.translation, pose.rotation);
+            let key = [t.x, t.y, t.z, r.x, r.y, r.z, r.w];
+            let still = rb.is_sleeping()
+                || (rb.linvel() == Vector::ZERO
+                    && rb.angvel() == Vector::ZERO
+                    && c.placed == Some(key));
+            c.placed = Some(key);
+            if still && c.resting {
                 continue;
             }
-            c.resting = sleeping;
-            let (linvel, angvel) = if sleeping {
+            c.resting = still;
+            let (linvel, angvel) = if still {
                 (Vector::ZERO, Vector::ZERO)
             } else {
                 (rb.linvel(), rb.angvel())
@@ -202,8 +225,8 @@ impl RapierCoupling {
             out.push((
                 *h,
                 FrameStart {
-                    awake: !sleeping,
-                    pose: *col.position(),
+                    awake: !still,
+                    pose,
                     com: rb.center_of_mass(),
                     linvel,
                     angvel,
@@ -216,11 +239,21 @@ impl RapierCoupling {
     /// Adds the last substep's impulse of every measured collider to its body's sum.
     pub(super) fn accumulate(&mut self, fluid: &FluidWorld, dt: f32) -> SphResult<()> {
         let dt = dt as f64;
+        for w in self.watch.values_mut() {
+            w.substep = [0.0; 6];
+        }
         for c in self.coupled.values() {
             let (true, Some(b)) = (c.measured, c.body) else {
                 continue;
             };
             let f = fluid.boundary_force(c.boundary)?;
+            if let Some(w) = self.watch.get_mut(&b.into_raw_parts()) {
+                for (s, v) in w.substep.iter_mut().zip([
+                    f.force.x, f.force.y, f.force.z, f.torque.x, f.torque.y, f.torque.z,
+                ]) {
+                    *s += v as f64;
+                }
+            }
             let j = self.impulses.entry(b.into_raw_parts()).or_insert([0.0; 6]);
             for (s, v) in j.iter_mut().zip([
                 f.force.x, f.force.y, f.force.z, f.torque.x, f.torque.y, f.torque.z,

@@ -2,7 +2,8 @@
 //! fluid particle is put back, negated, on the sample's object, as a force and a torque about
 //! the object's reference point (its centre of mass).
 //!
-//! The pass is a gather over the Awake particles' boundary lists, like the force pass, and uses
+//! The pass is a gather over the Awake and Intermediate particles' boundary lists (Asleep ones
+//! press through their recorded forces, `world/resting.rs`), like the force pass, and uses
 //! the same pair term ([`super::wcsph::boundary_pair_acc`]); it skips every pair whose object
 //! does not measure its force, so walls cost nothing. Sums are per chunk of particles (in
 //! particle order), then over chunks in chunk order, in `f64`: the result does not depend on
@@ -62,7 +63,8 @@ pub(crate) fn reaction_pass(
             let end = (begin + CHUNK).min(active.len());
             for (k, &i) in active[begin..end].iter().enumerate() {
                 let i = i as usize;
-                if state[i] != ParticleState::Awake as u8 {
+                // Intermediate particles do not move but press with their current pressure
+                if state[i] > ParticleState::Intermediate as u8 {
                     continue;
                 }
                 let (_, bl) = lists.of(begin + k);
@@ -81,18 +83,38 @@ pub(crate) fn reaction_pass(
                     if !objects.measure[obj as usize] {
                         continue;
                     }
-                    let a = boundary_pair_acc(eqs, &input, bview, b as usize);
-                    if a == Vector::ZERO {
+                    let Some((f, t)) = pair_wrench(
+                        eqs,
+                        &input,
+                        bview,
+                        b as usize,
+                        objects.centers[obj as usize],
+                    ) else {
                         continue;
-                    }
-                    // the force on the object: minus the force on the particle
-                    let f = a * -eqs.mass;
-                    let t = (bview.rows[b as usize].pos() - objects.centers[obj as usize]).cross(f);
+                    };
                     add_wrench(sums, obj, f, t);
                 }
             }
         });
     sum_chunks(&scratch[..nchunks], objects.measure.len(), totals);
+}
+
+/// The force and torque (about `center`) that sample `b` takes from the particle of `input`:
+/// minus the force the sample puts on it. `None` when there is none (beyond the support).
+#[inline]
+pub(crate) fn pair_wrench(
+    eqs: &Eqs,
+    input: &BoundaryPairInput,
+    bview: BoundaryView,
+    b: usize,
+    center: Vector,
+) -> Option<(Vector, Vector)> {
+    let a = boundary_pair_acc(eqs, input, bview, b);
+    if a == Vector::ZERO {
+        return None;
+    }
+    let f = a * -eqs.mass;
+    Some((f, (bview.rows[b].pos() - center).cross(f)))
 }
 
 /// Sums per-chunk wrenches into `totals` (one per object, resized and zeroed here), chunk by

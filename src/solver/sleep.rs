@@ -240,7 +240,6 @@ pub(crate) fn classify(
             }
             // one writer per slot in this pass
             let f = flags[i].load(Ordering::Relaxed);
-            flags[i].store(f & flag::LISTED, Ordering::Relaxed);
             let new = if f & flag::MARK_AWAKE != 0 {
                 AWAKE
             } else if f & flag::MARK_NEAR != 0 {
@@ -248,6 +247,12 @@ pub(crate) fn classify(
             } else {
                 ASLEEP
             };
+            let fell = if new == ASLEEP && old != ASLEEP {
+                flag::FELL_ASLEEP
+            } else {
+                0
+            };
+            flags[i].store((f & flag::LISTED) | fell, Ordering::Relaxed);
             if old == AWAKE && new != AWAKE {
                 // stops: zero velocity, remember what it stopped with
                 rows.get(i).set_vel(crate::math::Vector::ZERO);

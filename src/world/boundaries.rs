@@ -118,6 +118,7 @@ impl FluidWorld {
         // the sleeping fluid it held must feel that it is gone: wake what its samples reach
         // (the rest follows through the classification, as behind a moving body)
         self.wake_near_boundary(handle)?;
+        self.wake_resting_on(handle.index() as u32);
         self.boundary.objects[handle.index()] = None;
         self.boundary.n_solids = self
             .boundary
@@ -171,6 +172,10 @@ impl FluidWorld {
         }
         self.boundary.drift += moved2.sqrt();
         self.boundary.v_max = self.boundary.v_max.max(v2.sqrt());
+        if moved2 > 0.0 {
+            // sleeping fluid that pressed on it must feel that it moved
+            self.wake_resting_on(handle.index() as u32);
+        }
         Ok(())
     }
 
@@ -196,6 +201,11 @@ impl FluidWorld {
             .filter(|b| b.solid.is_some())
             .count();
         Ok(())
+    }
+
+    /// Whether a boundary object has a solid ([`FluidWorld::set_boundary_solid`]).
+    pub fn boundary_has_solid(&self, handle: BoundaryHandle) -> SphResult<bool> {
+        Ok(self.object(handle)?.solid.is_some())
     }
 
     /// The current motion of a boundary object.

@@ -51,6 +51,8 @@ pub(super) struct BoundarySet {
     pub grid: UniformGrid,
     /// The rows must be rebuilt from the objects before the next substep.
     pub dirty: bool,
+    /// Forces of the sleeping fluid on the measured objects.
+    pub resting: super::resting::RestingReactions,
 }
 
 impl Default for BoundarySet {
@@ -75,6 +77,7 @@ impl Default for BoundarySet {
             wall_list: Vec::new(),
             grid: UniformGrid::default(),
             dirty: true,
+            resting: Default::default(),
         }
     }
 }

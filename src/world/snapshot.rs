@@ -56,6 +56,10 @@ pub struct FluidSnapshot {
     /// Each boundary object's motion (pose, velocities, centre of mass, as bits) and whether
     /// it moves; `None` for removed ones.
     boundaries: Vec<Option<([u32; 16], bool)>>,
+    /// The forces of the sleeping fluid on measured objects: `(particle id, object, wrench
+    /// bits)` (absent in older snapshots: none).
+    #[serde(default)]
+    resting: Vec<(u32, u32, [u64; 6])>,
 }
 
 const VERSION: u32 = 1;
@@ -109,6 +113,7 @@ impl FluidWorld {
             index_of_id: p.index_of_id.clone(),
             active: self.active.slots.clone(),
             pending: self.active.pending.clone(),
+            resting: self.resting_entries(),
             boundaries: self
                 .boundary
                 .objects
@@ -244,6 +249,7 @@ impl FluidWorld {
         self.active.n_dead = s.n_dead;
         self.active.slots = s.active.clone();
         self.active.pending = s.pending.clone();
+        self.set_resting_entries(&s.resting);
         self.active.newcomers.clear();
         self.active.needs_compaction = true;
         self.active.lists_valid = false;

@@ -5,6 +5,7 @@
 use super::super::FluidWorld;
 use crate::fluid::{DEAD, NO_INDEX, ParticleState, flag};
 use crate::params::SleepMode;
+use crate::solver::eqs::Eqs;
 use crate::solver::sleep;
 use std::sync::atomic::Ordering;
 
@@ -16,7 +17,7 @@ const DEPARTED_SLACK: usize = 64;
 impl FluidWorld {
     /// Classifies the members (sleeping on, valid lists, after the first step) and keeps the
     /// active set's lists in step with the result.
-    pub(super) fn classify_stage(&mut self) {
+    pub(super) fn classify_stage(&mut self, eqs: &Eqs) {
         let sleeping = self.sleep != SleepMode::Off;
         if !(sleeping && self.active.lists_valid && self.steps > 0) {
             // the rebuild takes the woken particles in
@@ -43,6 +44,10 @@ impl FluidWorld {
             &mut a.newcomers,
             &mut a.found,
         );
+        // before the members that fell asleep may be dropped below: their forces on measured
+        // objects are kept (world/resting.rs)
+        self.record_resting_reactions(eqs);
+        let a = &mut self.active;
         // entries that fell asleep still sit in the active set (their lists are indexed by
         // position); once they are the majority, drop them and rebuild the lists of the rest,
         // so that the passes never iterate a mostly sleeping set

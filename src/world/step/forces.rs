@@ -64,6 +64,10 @@ impl FluidWorld {
                 &mut b.reaction_scratch,
                 &mut b.reactions,
             );
+            self.add_resting_reactions();
+        } else if !b.resting.entries.is_empty() {
+            b.resting.entries.clear();
+            b.resting.dirty = true;
         }
         self.detach_ghosts();
         if let Some(bad) = self.first_bad() {

@@ -31,9 +31,9 @@ impl FluidWorld {
     pub(super) fn substep_inner(&mut self, max_dt: f32) -> SphResult<StepStats> {
         let mut t = StageTimes::default();
         let c_s = stage(&mut t.neighbors, || self.prepare());
-        stage(&mut t.classify, || self.classify_stage());
-        let rebuilt = stage(&mut t.neighbors, || self.neighbour_stage());
         let eqs = self.eqs(c_s);
+        stage(&mut t.classify, || self.classify_stage(&eqs));
+        let rebuilt = stage(&mut t.neighbors, || self.neighbour_stage());
         stage(&mut t.density, || self.density_stage(&eqs));
         let a_max = stage(&mut t.forces, || self.force_stage(&eqs))?;
         let (dt, limit) = stage(&mut t.time_step, || {

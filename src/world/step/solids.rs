@@ -132,9 +132,9 @@ mod tests {
             w.substep(1e-3).unwrap();
         }
         let c_s = w.prepare();
-        w.classify_stage();
-        w.neighbour_stage();
         let eqs = w.eqs(c_s);
+        w.classify_stage(&eqs);
+        w.neighbour_stage();
         w.density_stage(&eqs);
         let a_max = w.force_stage(&eqs).unwrap();
         let (dt, _) = w.time_step_stage(c_s, a_max, 1e-3);
