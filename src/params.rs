@@ -450,6 +450,11 @@ pub struct AdaptiveSleep {
     pub density_loss: f32,
     /// Seconds an Awake particle must stay slow before it falls asleep.
     pub time_until_sleep: f32,
+    /// An Awake particle counts as slow only while its acceleration (the net of pressure,
+    /// viscosity, boundary and gravity: zero at rest) is below this many `g`, so that fluid
+    /// momentarily still in a compression wave (after an impact) does not fall asleep
+    /// compressed and freeze the excess pressure.
+    pub sleep_acceleration: f32,
     /// An Awake particle at least this fast (in `sqrt(g spacing)`) makes its neighbours Awake.
     pub flood_speed: f32,
 }
@@ -463,6 +468,7 @@ impl Default for AdaptiveSleep {
             surface_change: 0.3,
             density_loss: 0.02,
             time_until_sleep: 0.1,
+            sleep_acceleration: 0.1,
             flood_speed: 2.0,
         }
     }
@@ -509,6 +515,7 @@ impl SleepMode {
                 non_negative("sleep.adaptive.surface_change", a.surface_change)?;
                 non_negative("sleep.adaptive.density_loss", a.density_loss)?;
                 non_negative("sleep.adaptive.time_until_sleep", a.time_until_sleep)?;
+                non_negative("sleep.adaptive.sleep_acceleration", a.sleep_acceleration)?;
                 non_negative("sleep.adaptive.flood_speed", a.flood_speed)
             }
         }

@@ -411,7 +411,6 @@ fn sleep_exchange_ball_drop() {
 /// from the paddle's centre wakes in the first 0.3 s), and the box 42 spacings from it keeps
 /// sleeping during that time.
 #[test]
-#[ignore = "open (issue 13): a paddle ramped to 0.1 m/s wakes 54 % of the pool within 0.3 s, 36 particles beyond 36 spacings"]
 fn sleep_exchange_paddle() {
     const FAR: f32 = 36.0;
     let mut h = Harbour::new(64, 24, &[(52.0, 12.0)], CouplingOptions::default());
@@ -579,7 +578,6 @@ fn sleep_exchange_wall_removed_collider() {
 /// Archimedes draft below the new level (within 0.5 spacing), everything asleep again within
 /// 4 s.
 #[test]
-#[ignore = "open (issue 13): the poured water falls asleep compressed; the box re-settles with a draft of 3.0 spacings, not 4"]
 fn sleep_exchange_level_rise() {
     let mut h = one_box(CouplingOptions::default());
     let b = h.boxes[0].0;

@@ -799,7 +799,7 @@ fn resolve(file: SceneFile, origin: &str, src: &str) -> FResult<Scene> {
                 surface_change: sl.surface_change.unwrap_or(a.surface_change),
                 time_until_sleep: sl.time_until_sleep.unwrap_or(a.time_until_sleep),
                 flood_speed: sl.flood_speed.unwrap_or(a.flood_speed),
-                // density_loss (added by the sleeping work) is not a scene-file key yet
+                // density_loss and sleep_acceleration are not scene-file keys yet
                 ..a
             })
         }

@@ -83,6 +83,7 @@ pub(crate) fn classify(
     // particle's flags in this pass, so plain loads and stores do)
     {
         let rows = &p.rows;
+        let acc = &p.acc;
         let state = &p.state;
         let flags = &p.flags;
         let pressure = &p.pressure;
@@ -117,7 +118,11 @@ pub(crate) fn classify(
                             if st == AWAKE {
                                 // SAFETY: `active` names each slot once.
                                 let tm = unsafe { timer.get(i) };
-                                if speed >= t.wake_speed {
+                                // not slow while the forces on it are out of balance
+                                let pushed = acc[i].length_squared()
+                                    >= (t.sleep_acceleration * sc.g)
+                                        * (t.sleep_acceleration * sc.g);
+                                if speed >= t.wake_speed || pushed {
                                     *tm = 0.0;
                                 } else if speed < t.sleep_speed {
                                     *tm += dt;
