@@ -453,7 +453,8 @@ pub struct AdaptiveSleep {
     /// An Awake particle counts as slow only while its acceleration (the net of pressure,
     /// viscosity, boundary and gravity: zero at rest) is below this many `g`, so that fluid
     /// momentarily still in a compression wave (after an impact) does not fall asleep
-    /// compressed and freeze the excess pressure.
+    /// compressed and freeze the excess pressure. `f32::MAX` turns this test off (the
+    /// criteria as they were before it, which let sloshing water sleep sooner).
     pub sleep_acceleration: f32,
     /// An Awake particle at least this fast (in `sqrt(g spacing)`) makes its neighbours Awake.
     pub flood_speed: f32,

@@ -250,7 +250,9 @@ fn blob_wakes() {
         0.125,
         SleepMode::Adaptive(AdaptiveSleep::default()),
     );
-    let t_sleep = settle_to_sleep(&mut w, 0.5, 8.0);
+    // with the force-balance test (`sleep_acceleration`) the last particles of this pool
+    // fall asleep after about 9.4 s
+    let t_sleep = settle_to_sleep(&mut w, 0.5, 16.0);
     let centre = Vector::new(0.5 * size.x, 0.125, 0.5 * size.z);
     let far_ids: Vec<ParticleId> = w
         .particles()
@@ -468,7 +470,16 @@ fn classification_invariants() {
     use sleepy_sph::scene::Scene;
     use std::collections::HashMap;
     for (sleep, until) in [
-        (SleepMode::Adaptive(AdaptiveSleep::default()), 3.5),
+        // the force-balance test off (`sleep_acceleration` at f32::MAX): with it, nothing of
+        // this sloshing scene sleeps within 8 s, and the invariants need Awake and Asleep
+        // particles side by side
+        (
+            SleepMode::Adaptive(AdaptiveSleep {
+                sleep_acceleration: f32::MAX,
+                ..AdaptiveSleep::default()
+            }),
+            3.5,
+        ),
         (SleepMode::Paper(PaperSleep::default()), 1.0),
     ] {
         // the shipped corner dam break (scenes/corner_dam_break_50k.toml) at 3000 particles
