@@ -75,10 +75,12 @@ enum Command {
     },
     /// Benchmark the solver and print the figures.
     Bench {
-        /// Scene to benchmark.
-        #[arg(long, default_value = "dam-break", value_parser = ["dam-break", "settled-pool", "corner-dam-break"])]
+        /// Scene to benchmark (settled-bodies and harbor: the harbour of docs/sleeping.md, a
+        /// settled pool with 20 floating boxes coupled to Rapier).
+        #[arg(long, default_value = "dam-break", value_parser = ["dam-break", "settled-pool", "corner-dam-break", "settled-bodies", "harbor"])]
         scene: String,
-        /// Sleeping strategy.
+        /// Sleeping strategy (harbor: of its sleeping run, adaptive when off is given; it
+        /// always runs sleeping off too).
         #[arg(long, default_value = "off", value_parser = ["off", "paper", "adaptive"])]
         sleep: String,
         /// Adaptive sleeping: wake speed in sqrt(g spacing) (default 1.0).
@@ -87,18 +89,20 @@ enum Command {
         /// Adaptive sleeping: sleep speed in sqrt(g spacing) (default 0.6).
         #[arg(long)]
         sleep_speed: Option<f32>,
-        /// corner-dam-break: simulated seconds.
+        /// corner-dam-break: simulated seconds; harbor: the longest the sleeping run may take
+        /// to sleep again after the ball's release.
         #[arg(long, default_value_t = 6.0)]
         until: f64,
         /// corner-dam-break: jitter of the initial positions, in spacings.
         #[arg(long, default_value_t = 0.0)]
         jitter: f32,
-        /// corner-dam-break: also write the full result (height maps) as JSON to this file.
+        /// corner-dam-break, harbor: also write the full result (height maps) as JSON to this
+        /// file.
         #[arg(long)]
         out: Option<std::path::PathBuf>,
-        /// Approximate fluid particles.
-        #[arg(long, default_value_t = 50_000)]
-        particles: usize,
+        /// Approximate fluid particles (default 50000; settled-bodies and harbor: 200000).
+        #[arg(long)]
+        particles: Option<usize>,
         /// Timed steps.
         #[arg(long, default_value_t = 100)]
         steps: u32,
@@ -248,8 +252,24 @@ fn main() -> ExitCode {
                 }
                 _ => SleepMode::Off,
             };
+            let particles = particles.unwrap_or(match scene.as_str() {
+                "settled-bodies" | "harbor" => cli::harbor::BASE_PARTICLES,
+                _ => 50_000,
+            });
             if let Err(e) = sleep.validate() {
                 Err(e.into())
+            } else if scene == "harbor" {
+                cli::harbor::harbor(&cli::harbor::HarborOptions {
+                    particles,
+                    sleep: match sleep {
+                        SleepMode::Off => SleepMode::Adaptive(Default::default()),
+                        s => s,
+                    },
+                    solver,
+                    cap_s: until,
+                    threads: rayon::current_num_threads(),
+                    out,
+                })
             } else if scene == "corner-dam-break" {
                 cli::bench::corner(particles, sleep, solver, jitter, until, out)
             } else {

@@ -703,3 +703,85 @@ fn cli_resume_is_bit_identical() {
         }
     }
 }
+
+/// The harbour's scenes at a tiny particle count (about 2,300 particles, 20 boxes): the
+/// settled world's benchmark prints the benchmark JSON with the bodies, and the harbour writes
+/// its three runs (sleeping, off, off with jitter) and prints their comparison.
+#[test]
+fn cli_bench_harbor_scenes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let args = ["bench", "--scene", "settled-bodies", "--particles", "3000"];
+    let o = run(
+        &[&args[..], &["--steps", "5", "--threads", "1", "--json"]].concat(),
+        tmp.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    let r: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
+    assert_eq!(r["scene"], "settled-bodies", "{out}");
+    assert_eq!(r["bodies"], 20, "{out}");
+    assert_eq!(r["steps"], 5, "{out}");
+    for k in [
+        "step_time_s",
+        "cpu_step_time_s",
+        "settle_s",
+        "processed_mean",
+    ] {
+        assert!(r[k].as_f64().is_some_and(|v| v >= 0.0), "{k}: {out}");
+    }
+    assert!(r["sleeping_bodies"].as_u64().is_some(), "{out}");
+
+    let file = tmp.path().join("harbor.json");
+    let o = run(
+        &[
+            "bench",
+            "--scene",
+            "harbor",
+            "--particles",
+            "3000",
+            "--until",
+            "0.2",
+            "--threads",
+            "1",
+            "--out",
+            file.to_str().unwrap(),
+        ],
+        tmp.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    let s: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
+    assert_eq!(s["scene"], "harbor", "{out}");
+    assert!(s["cpu_ratio"].as_f64().is_some_and(|v| v > 0.0), "{out}");
+    assert!(s["error"]["height_rms"].as_f64().is_some(), "{out}");
+    assert!(s["spread"]["box_max"].as_f64().is_some(), "{out}");
+    let full: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(&file).unwrap()).unwrap();
+    let event = full["sleeping"]["simulated_s"].as_f64().unwrap();
+    assert!(event > 0.0 && event <= 0.2 + 1e-6, "{event}");
+    for run in ["sleeping", "off", "off_jitter"] {
+        assert_eq!(full[run]["boxes"].as_array().unwrap().len(), 20, "{run}");
+        assert_eq!(
+            full[run]["height_map"].as_array().unwrap().len(),
+            2500,
+            "{run}"
+        );
+        assert!(
+            !full[run]["samples"].as_array().unwrap().is_empty(),
+            "{run}"
+        );
+        // the sleeping-off runs cover the sleeping run's time, and nothing sleeps in them
+        assert!(
+            (full[run]["simulated_s"].as_f64().unwrap() - event).abs() < 1e-6,
+            "{run}"
+        );
+    }
+    let last = full["off"]["samples"]
+        .as_array()
+        .unwrap()
+        .last()
+        .unwrap()
+        .clone();
+    assert_eq!(last["woken_fraction"], 1.0, "{last}");
+    assert_eq!(last["awake_bodies"], 21, "{last}");
+}

@@ -1,9 +1,10 @@
 //! `sleepy-sph bench` and `sleepy-sph compare`: the solver benchmark on its own scenes (a dam
-//! break and a settled pool, defined here), the corner dam break run ([`super::corner`]), and
-//! the memory reading from `/proc` they report.
+//! break and a settled pool, defined here), the corner dam break run ([`super::corner`]), the
+//! harbour's settled world ([`super::harbor`]), and the memory reading from `/proc` they report.
 
 use super::CliResult;
 use super::corner::{self, CornerResult, sleep_name};
+use super::harbor;
 use serde::Serialize;
 use sleepy_sph::math::Vector;
 use sleepy_sph::params::{SleepMode, SolverParams, SpeedOfSound};
@@ -82,59 +83,59 @@ impl SettledPool {
 
 /// What the benchmark measured (the JSON object `sleepy-sph bench --json` prints).
 #[derive(Debug, Clone, Serialize)]
-struct BenchResult {
+pub(crate) struct BenchResult {
     /// Scene name.
-    scene: String,
+    pub(crate) scene: String,
     /// Fluid particles.
-    particles: usize,
+    pub(crate) particles: usize,
     /// Boundary particles.
-    boundary_particles: usize,
+    pub(crate) boundary_particles: usize,
     /// Timed steps.
-    steps: u32,
+    pub(crate) steps: u32,
     /// Worker threads.
-    threads: usize,
+    pub(crate) threads: usize,
     /// Wall time of the timed steps, s.
-    wall_s: f64,
+    pub(crate) wall_s: f64,
     /// Simulated time the timed steps covered, s.
-    simulated_s: f64,
+    pub(crate) simulated_s: f64,
     /// Mean time step, s.
-    dt_mean: f64,
+    pub(crate) dt_mean: f64,
     /// Fluid particles × steps / wall seconds.
-    particle_steps_per_s: f64,
+    pub(crate) particle_steps_per_s: f64,
     /// Wall seconds per simulated second.
-    wall_s_per_simulated_s: f64,
+    pub(crate) wall_s_per_simulated_s: f64,
     /// Mean number of fluid and boundary neighbours closer than the support (self excluded).
-    neighbors_mean: f32,
+    pub(crate) neighbors_mean: f32,
     /// Share of step time spent re-sorting and building neighbour lists.
-    neighbor_search_fraction: f64,
+    pub(crate) neighbor_search_fraction: f64,
     /// Share of the timed steps that rebuilt the neighbour lists.
-    neighbor_rebuild_fraction: f64,
+    pub(crate) neighbor_rebuild_fraction: f64,
     /// Peak resident memory / fluid particles.
-    bytes_per_particle: f64,
+    pub(crate) bytes_per_particle: f64,
     /// Bytes of the world's own arrays / fluid particles.
-    heap_bytes_per_particle: f64,
+    pub(crate) heap_bytes_per_particle: f64,
     /// Mean of `max(0, rho/rho0 - 1)` after the timed steps.
-    density_error_mean: f32,
+    pub(crate) density_error_mean: f32,
     /// Max of `max(0, rho/rho0 - 1)` after the timed steps.
-    density_error_max: f32,
+    pub(crate) density_error_max: f32,
     /// Speed of sound in use, m/s.
-    speed_of_sound: f32,
+    pub(crate) speed_of_sound: f32,
     /// Instruction set of the neighbour loops.
-    simd: &'static str,
+    pub(crate) simd: &'static str,
     /// Sleeping mode (`off`, `paper`, `adaptive`).
-    sleep: String,
+    pub(crate) sleep: String,
     /// Awake particles after the timed steps.
-    awake: usize,
+    pub(crate) awake: usize,
     /// Intermediate particles after the timed steps.
-    intermediate: usize,
+    pub(crate) intermediate: usize,
     /// Asleep particles after the timed steps.
-    asleep: usize,
+    pub(crate) asleep: usize,
     /// Mean wall time of one timed step, s.
-    step_time_s: f64,
+    pub(crate) step_time_s: f64,
     /// Mean particles processed (Awake + Intermediate) per timed step.
-    processed_mean: f64,
+    pub(crate) processed_mean: f64,
     /// Simulated seconds of the untimed settle phase (settled-pool only).
-    settle_s: f64,
+    pub(crate) settle_s: f64,
 }
 
 /// Options of a benchmark run.
@@ -158,7 +159,7 @@ pub struct BenchOptions {
 
 /// Peak resident set size of this process in bytes (`VmHWM` of `/proc/self/status`; 0 where it
 /// cannot be read).
-fn peak_rss_bytes() -> u64 {
+pub(crate) fn peak_rss_bytes() -> u64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {
@@ -270,7 +271,7 @@ fn settle(world: &mut FluidWorld, sleeping: bool) -> SphResult<f64> {
     Ok(world.time())
 }
 
-/// `sleepy-sph bench --scene dam-break|settled-pool`: prints the figures of [`BenchResult`],
+/// `sleepy-sph bench --scene dam-break|settled-pool|settled-bodies`: prints the figures of [`BenchResult`],
 /// one per line or (with `--json`) as one JSON object.
 pub fn bench(opts: &BenchOptions) -> CliResult {
     opts.solver.validate()?;
@@ -280,8 +281,11 @@ pub fn bench(opts: &BenchOptions) -> CliResult {
     if opts.steps == 0 {
         return Err("--steps must be at least 1".into());
     }
-    let r = run(opts)?;
-    let s = serde_json::to_string(&r)?;
+    let s = if opts.scene == "settled-bodies" {
+        serde_json::to_string(&harbor::settled_bodies(opts)?)?
+    } else {
+        serde_json::to_string(&run(opts)?)?
+    };
     if opts.json {
         println!("{s}");
     } else {

@@ -165,13 +165,15 @@ pub fn compare_height_maps(a: &CornerResult, b: &CornerResult) -> Vec<(f64, f64)
         .iter()
         .filter_map(|(t, ha)| {
             let (_, hb) = b.height_maps.iter().find(|(tb, _)| (tb - t).abs() < 1e-6)?;
-            let n = ha.len().min(hb.len()).max(1);
-            let sq: f64 = ha
-                .iter()
-                .zip(hb)
-                .map(|(x, y)| ((x - y) as f64).powi(2))
-                .sum();
-            Some((*t, (sq / n as f64).sqrt()))
+            Some((*t, rms_difference(ha, hb)))
         })
         .collect()
+}
+
+/// RMS difference of two height maps (of [`height_map`], in spacings) over their common
+/// columns.
+pub fn rms_difference(a: &[f32], b: &[f32]) -> f64 {
+    let n = a.len().min(b.len()).max(1);
+    let sq: f64 = a.iter().zip(b).map(|(x, y)| ((x - y) as f64).powi(2)).sum();
+    (sq / n as f64).sqrt()
 }

@@ -6,6 +6,7 @@
 
 pub mod bench;
 pub mod corner;
+pub mod harbor;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use sleepy_sph::io;
