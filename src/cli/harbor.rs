@@ -75,6 +75,10 @@ const SAMPLE_S: f64 = 0.05;
 const JITTER: f32 = 1e-4;
 /// Height-map columns per side.
 const MAP_CELLS: usize = 50;
+/// A particle this far below the floor, m, has left the tank (a splash over a wall) and is
+/// removed, as a game removes what falls out of its world: it would fall for ever, never
+/// sleep, and stretch the neighbour grid.
+const ESCAPE_DEPTH: f32 = 0.2;
 
 /// CPU time (user + system) from `getrusage(2)`, s: of the process (`RUSAGE_SELF`, 0) or of
 /// the calling thread (`RUSAGE_THREAD`, 1). NaN where it cannot be read.
@@ -381,6 +385,21 @@ impl Harbour {
             && self.sleeping_bodies() == self.dynamic().count()
     }
 
+    /// Removes the particles that have left the tank (below [`ESCAPE_DEPTH`] under the
+    /// floor); returns how many.
+    fn remove_escaped(&mut self) -> SphResult<usize> {
+        let gone: Vec<ParticleId> = self
+            .fluid
+            .particles()
+            .filter(|p| p.position.y < -ESCAPE_DEPTH)
+            .map(|p| p.id)
+            .collect();
+        if !gone.is_empty() {
+            self.fluid.remove_particles(&gone)?;
+        }
+        Ok(gone.len())
+    }
+
     /// Releases the ball at [`Layout::ball_start`], at rest (coupled at the next substep).
     fn drop_ball(&mut self) {
         let can_sleep = *self.fluid.sleep_mode() != SleepMode::Off;
@@ -479,8 +498,10 @@ pub struct Settle {
     /// Fluid particles as built.
     pub particles_built: usize,
     /// Fluid particles at the end (fewer if the coupling removed particles that a collider
-    /// occupies).
+    /// occupies, or particles left the tank).
     pub particles: usize,
+    /// Particles removed because they left the tank ([`ESCAPE_DEPTH`]).
+    pub escaped: usize,
     /// Simulated seconds of the settle (damped and undamped).
     pub settle_s: f64,
     /// Of which with the fluid's velocities damped.
@@ -506,6 +527,7 @@ fn settle(h: &mut Harbour) -> SphResult<Settle> {
     let mut out = Settle {
         particles_built: h.fluid.num_particles(),
         particles: 0,
+        escaped: 0,
         settle_s: 0.0,
         damped_s: DAMPED_S,
         settled: false,
@@ -538,6 +560,7 @@ fn settle(h: &mut Harbour) -> SphResult<Settle> {
             }
         }
         if t >= next_sample - 1e-7 {
+            out.escaped += h.remove_escaped()?;
             out.samples.push(Sample::of(h, t));
             next_sample += SAMPLE_S;
         }
@@ -655,6 +678,8 @@ pub struct EventRun {
     pub threads: usize,
     /// Fluid particles at the end.
     pub particles: usize,
+    /// Particles removed because they left the tank (a splash over a wall, [`ESCAPE_DEPTH`]).
+    pub escaped: usize,
     /// CPU time of the run (its thread and its fluid's workers, getrusage), s.
     pub cpu_s: f64,
     /// Wall time, s.
@@ -700,6 +725,7 @@ fn run_event(h: &mut Harbour, end: EventEnd, jitter: f32, progress: &str) -> Sph
     let mut samples = Vec::new();
     let mut substeps = 0;
     let mut asleep_again = None;
+    let mut escaped = 0;
     let limit = match end {
         EventEnd::AsleepOrCap(c) | EventEnd::For(c) => c,
     };
@@ -707,6 +733,7 @@ fn run_event(h: &mut Harbour, end: EventEnd, jitter: f32, progress: &str) -> Sph
     for k in 1..=n_samples {
         let t = (k as f64 * SAMPLE_S).min(limit);
         substeps += h.advance_to(t0 + t)?;
+        escaped += h.remove_escaped()?;
         samples.push(Sample::of(h, t));
         if k % 10 == 0 && !progress.is_empty() {
             let s = samples.last().unwrap();
@@ -734,6 +761,7 @@ fn run_event(h: &mut Harbour, end: EventEnd, jitter: f32, progress: &str) -> Sph
             .as_ref()
             .map_or(rayon::current_num_threads(), |p| p.current_num_threads()),
         particles: h.fluid.num_particles(),
+        escaped,
         cpu_s,
         wall_s,
         substeps,
@@ -982,6 +1010,7 @@ pub fn harbor(opts: &HarborOptions) -> CliResult {
         "cpu_off_jitter_s": r.off_jitter.cpu_s,
         "cpu_ratio": r.cpu_ratio,
         "cpu_ratio_jitter": r.cpu_ratio_jitter,
+        "escaped": [r.settle.escaped, r.sleeping.escaped, r.off.escaped, r.off_jitter.escaped],
         "threads": r.sleeping.threads,
         "off_runs_concurrent": r.off_runs_concurrent,
         "error": r.error,
