@@ -25,7 +25,7 @@ use rapier3d::geometry::ColliderBuilder;
 use rapier3d::pipeline::PhysicsWorld;
 use rayon::ThreadPool;
 use serde::Serialize;
-use sleepy_sph::coupling::{CouplingMode, RapierCoupling, box_tank_colliders};
+use sleepy_sph::coupling::{CouplingMode, CouplingOptions, RapierCoupling, box_tank_colliders};
 use sleepy_sph::math::Vector;
 use sleepy_sph::params::{SleepMode, SolverParams, SpeedOfSound};
 use sleepy_sph::stats::{FrameReport, StageTimes};
@@ -310,7 +310,9 @@ impl Harbour {
 
     /// A world with sleeping off from a saved state: the fluid's positions and velocities
     /// (moved by `jitter` spacings, see [`jittered`]) and a Rapier world saved as JSON, whose
-    /// bodies are woken and may not sleep.
+    /// bodies are woken and may not sleep. The coupling does not displace fluid: the saved
+    /// fluid already stands around the bodies (settled against them, closer to their faces
+    /// than a newly placed body's displacement gap), and every particle of it is kept.
     #[allow(clippy::too_many_arguments)]
     fn from_state(
         layout: Layout,
@@ -334,7 +336,10 @@ impl Harbour {
             layout,
             fluid,
             physics,
-            coupling: RapierCoupling::new(CouplingMode::Lockstep),
+            coupling: RapierCoupling::new(CouplingMode::Lockstep).with_options(CouplingOptions {
+                displace_fluid: false,
+                ..CouplingOptions::default()
+            }),
             boxes: boxes.to_vec(),
             ball: None,
             pool: Some(pool),
