@@ -134,7 +134,7 @@ pub(crate) struct BenchResult {
     pub(crate) step_time_s: f64,
     /// Mean particles processed (Awake + Intermediate) per timed step.
     pub(crate) processed_mean: f64,
-    /// Simulated seconds of the untimed settle phase (settled-pool only).
+    /// Simulated seconds of the untimed settle phase (settled-pool and settled-bodies only).
     pub(crate) settle_s: f64,
 }
 

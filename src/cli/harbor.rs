@@ -874,8 +874,9 @@ pub struct HarborOptions {
     pub solver: SolverParams,
     /// Cap of the sleeping run, simulated s after the release.
     pub cap_s: f64,
-    /// Worker threads (at least 2: the two sleeping-off runs run at the same time, one
-    /// thread each).
+    /// Worker threads of the settle and the sleeping run; with 2 or more the two
+    /// sleeping-off runs run at the same time, one thread each, otherwise one after the
+    /// other on this many.
     pub threads: usize,
     /// Also write the whole result as JSON here.
     pub out: Option<PathBuf>,
