@@ -210,43 +210,82 @@ fn run(opts: &BenchOptions) -> SphResult<BenchResult> {
         rebuilds += s.rebuilt_neighbors as u32;
         processed += s.processed;
     }
-    let wall = start.elapsed().as_secs_f64();
-    let simulated = world.time() - t_sim0;
-    let n = world.num_particles();
-    let DensityError { mean: em, max: ex } = world.density_error();
-    let StateCounts {
-        awake,
-        intermediate,
-        asleep,
-    } = world.state_counts();
-    Ok(BenchResult {
-        scene: opts.scene.clone(),
-        particles: n,
-        boundary_particles: world.num_boundary_particles(),
-        steps: opts.steps,
-        threads: rayon::current_num_threads(),
-        wall_s: wall,
-        simulated_s: simulated,
-        dt_mean: simulated / opts.steps.max(1) as f64,
-        particle_steps_per_s: n as f64 * opts.steps as f64 / wall,
-        wall_s_per_simulated_s: wall / simulated,
-        neighbors_mean: world.mean_neighbor_count(),
-        neighbor_search_fraction: times.neighbors / times.total(),
-        neighbor_rebuild_fraction: rebuilds as f64 / opts.steps.max(1) as f64,
-        bytes_per_particle: peak_rss_bytes() as f64 / n as f64,
-        heap_bytes_per_particle: world.heap_bytes() as f64 / n as f64,
-        density_error_mean: em,
-        density_error_max: ex,
-        speed_of_sound: world.speed_of_sound().unwrap_or(0.0),
-        simd: world.simd_in_use(),
-        sleep: sleep_name(&opts.sleep).into(),
-        awake,
-        intermediate,
-        asleep,
-        step_time_s: wall / opts.steps.max(1) as f64,
-        processed_mean: processed as f64 / opts.steps.max(1) as f64,
+    let timed = Timed {
+        times,
+        rebuilds,
+        processed,
+        wall: start.elapsed().as_secs_f64(),
+        simulated: world.time() - t_sim0,
+    };
+    Ok(BenchResult::measured(
+        opts.scene.clone(),
+        &world,
+        opts,
+        &timed,
         settle_s,
-    })
+    ))
+}
+
+/// What a timed loop of `opts.steps` substeps collected.
+pub(crate) struct Timed {
+    /// Stage times summed over the substeps.
+    pub times: StageTimes,
+    /// Substeps that rebuilt the neighbour lists.
+    pub rebuilds: u32,
+    /// Awake + Intermediate particles summed over the substeps.
+    pub processed: usize,
+    /// Wall time of the loop, s.
+    pub wall: f64,
+    /// Simulated time it covered, s.
+    pub simulated: f64,
+}
+
+impl BenchResult {
+    /// The figures of a timed loop over `world`, read after it.
+    pub(crate) fn measured(
+        scene: String,
+        world: &FluidWorld,
+        opts: &BenchOptions,
+        t: &Timed,
+        settle_s: f64,
+    ) -> Self {
+        let n = world.num_particles();
+        let steps = opts.steps.max(1) as f64;
+        let DensityError { mean: em, max: ex } = world.density_error();
+        let StateCounts {
+            awake,
+            intermediate,
+            asleep,
+        } = world.state_counts();
+        Self {
+            scene,
+            particles: n,
+            boundary_particles: world.num_boundary_particles(),
+            steps: opts.steps,
+            threads: rayon::current_num_threads(),
+            wall_s: t.wall,
+            simulated_s: t.simulated,
+            dt_mean: t.simulated / steps,
+            particle_steps_per_s: n as f64 * opts.steps as f64 / t.wall,
+            wall_s_per_simulated_s: t.wall / t.simulated,
+            neighbors_mean: world.mean_neighbor_count(),
+            neighbor_search_fraction: t.times.neighbors / t.times.total(),
+            neighbor_rebuild_fraction: t.rebuilds as f64 / steps,
+            bytes_per_particle: peak_rss_bytes() as f64 / n as f64,
+            heap_bytes_per_particle: world.heap_bytes() as f64 / n as f64,
+            density_error_mean: em,
+            density_error_max: ex,
+            speed_of_sound: world.speed_of_sound().unwrap_or(0.0),
+            simd: world.simd_in_use(),
+            sleep: sleep_name(&opts.sleep).into(),
+            awake,
+            intermediate,
+            asleep,
+            step_time_s: t.wall / steps,
+            processed_mean: t.processed as f64 / steps,
+            settle_s,
+        }
+    }
 }
 
 /// The untimed settle phase of `settled-pool`: velocities damped (×0.98 per substep) for

@@ -18,7 +18,7 @@
 //! exactly `--steps` substeps.
 
 use super::CliResult;
-use super::bench::{BenchOptions, BenchResult, peak_rss_bytes};
+use super::bench::{BenchOptions, BenchResult, Timed};
 use super::corner::{height_map, rms_difference, sleep_name};
 use rapier3d::dynamics::{RigidBodyBuilder, RigidBodyHandle};
 use rapier3d::geometry::ColliderBuilder;
@@ -29,7 +29,7 @@ use sleepy_sph::coupling::{CouplingMode, CouplingOptions, RapierCoupling, box_ta
 use sleepy_sph::math::Vector;
 use sleepy_sph::params::{SleepMode, SolverParams, SpeedOfSound};
 use sleepy_sph::stats::{FrameReport, StageTimes};
-use sleepy_sph::{DensityError, FluidWorld, FluidWorldBuilder, ParticleId, SphResult, StateCounts};
+use sleepy_sph::{FluidWorld, FluidWorldBuilder, ParticleId, SphResult, StateCounts};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -623,50 +623,26 @@ pub fn settled_bodies(opts: &BenchOptions) -> SphResult<SettledBodiesResult> {
     }
     let wall = start.elapsed().as_secs_f64();
     let cpu = process_cpu_s() - cpu0;
-    let w = &h.fluid;
-    let simulated = w.time() - t_sim0;
-    let n = w.num_particles();
-    let steps = opts.steps.max(1) as f64;
-    let DensityError { mean: em, max: ex } = w.density_error();
-    let StateCounts {
-        awake,
-        intermediate,
-        asleep,
-    } = w.state_counts();
-    let bench = BenchResult {
-        scene: "settled-bodies".into(),
-        particles: n,
-        boundary_particles: w.num_boundary_particles(),
-        steps: opts.steps,
-        threads: rayon::current_num_threads(),
-        wall_s: wall,
-        simulated_s: simulated,
-        dt_mean: simulated / steps,
-        particle_steps_per_s: n as f64 * opts.steps as f64 / wall,
-        wall_s_per_simulated_s: wall / simulated,
-        neighbors_mean: w.mean_neighbor_count(),
-        neighbor_search_fraction: times.neighbors / times.total(),
-        neighbor_rebuild_fraction: rebuilds as f64 / steps,
-        bytes_per_particle: peak_rss_bytes() as f64 / n as f64,
-        heap_bytes_per_particle: w.heap_bytes() as f64 / n as f64,
-        density_error_mean: em,
-        density_error_max: ex,
-        speed_of_sound: w.speed_of_sound().unwrap_or(0.0),
-        simd: w.simd_in_use(),
-        sleep: sleep_name(&opts.sleep).into(),
-        awake,
-        intermediate,
-        asleep,
-        step_time_s: wall / steps,
-        processed_mean: processed as f64 / steps,
-        settle_s: settled.settle_s,
+    let timed = Timed {
+        times,
+        rebuilds,
+        processed,
+        wall,
+        simulated: h.fluid.time() - t_sim0,
     };
+    let bench = BenchResult::measured(
+        "settled-bodies".into(),
+        &h.fluid,
+        opts,
+        &timed,
+        settled.settle_s,
+    );
     Ok(SettledBodiesResult {
         bench,
         bodies: h.boxes.len(),
         sleeping_bodies: h.sleeping_bodies(),
         cpu_s: cpu,
-        cpu_step_time_s: cpu / steps,
+        cpu_step_time_s: cpu / opts.steps.max(1) as f64,
         settled: settled.settled,
         settle_wall_s: settled.wall_s,
     })
