@@ -1,5 +1,6 @@
 //! Statistics of steps and frames.
 
+use crate::math::Vector;
 use serde::Serialize;
 
 /// Which condition set the time step.
@@ -123,6 +124,13 @@ pub struct StepStats {
     /// Particles still inside a solid after the solid pass (squeezed between two solids closer
     /// than its stand-off); left where the last correction put them.
     pub solid_unresolved: usize,
+    /// Particles that stopped in this step's classification (Awake to Intermediate or Asleep):
+    /// the sleeping strategy zeroes their velocity.
+    pub stopped: usize,
+    /// Kinetic energy those particles carried, J: the energy sleeping removed in this step.
+    pub sleep_energy_removed: f64,
+    /// Momentum those particles carried, kg m/s: the momentum sleeping removed in this step.
+    pub sleep_momentum_removed: Vector,
     /// Wall time per stage.
     pub times: StageTimes,
 }
@@ -149,6 +157,12 @@ pub struct FrameReport {
     /// Particles left inside a solid, summed over the substeps
     /// ([`StepStats::solid_unresolved`]).
     pub solid_unresolved: u64,
+    /// Kinetic energy the sleeping strategy removed, J, summed over the substeps
+    /// ([`StepStats::sleep_energy_removed`]).
+    pub sleep_energy_removed: f64,
+    /// Momentum the sleeping strategy removed, kg m/s, summed over the substeps
+    /// ([`StepStats::sleep_momentum_removed`]).
+    pub sleep_momentum_removed: Vector,
     /// Wall time per stage, summed over the substeps.
     pub times: StageTimes,
 }
@@ -165,6 +179,8 @@ impl FrameReport {
             neighbor_rebuilds: 0,
             solid_corrections: 0,
             solid_unresolved: 0,
+            sleep_energy_removed: 0.0,
+            sleep_momentum_removed: Vector::ZERO,
             times: StageTimes::default(),
         }
     }
@@ -178,6 +194,8 @@ impl FrameReport {
         self.neighbor_rebuilds += s.rebuilt_neighbors as u32;
         self.solid_corrections += s.solid_corrections as u64;
         self.solid_unresolved += s.solid_unresolved as u64;
+        self.sleep_energy_removed += s.sleep_energy_removed;
+        self.sleep_momentum_removed += s.sleep_momentum_removed;
         self.times.add(&s.times);
     }
 }

@@ -575,19 +575,28 @@ impl FluidWorld {
 
     /// Makes slot `i` Awake (with sleeping on). It joins the active set at the next step: in
     /// its classification stage, incrementally (its lists built, its sleeping neighbours
-    /// marked Intermediate), while the lists stay valid; at the rebuild otherwise.
+    /// marked Intermediate), while the lists stay valid; at the rebuild otherwise. A particle
+    /// already Awake starts its count towards sleep again (the adaptive mode's timer): it has
+    /// not felt the kick yet, and stopping it in the next steps would zero the kick.
     fn wake(&mut self, i: usize) {
-        if self.sleep != SleepMode::Off && self.particles.state[i] != ParticleState::Awake as u8 {
-            self.particles.state[i] = ParticleState::Awake as u8;
+        if self.sleep == SleepMode::Off {
+            return;
+        }
+        if self.particles.state[i] == ParticleState::Awake as u8 {
             if !self.particles.sleep.timer.is_empty() {
                 self.particles.sleep.timer[i] = 0.0;
             }
-            let id = self.particles.id[i];
-            if self.active.lists_valid {
-                self.active.woken.push(id);
-            } else {
-                self.active.pending.push(id);
-            }
+            return;
+        }
+        self.particles.state[i] = ParticleState::Awake as u8;
+        if !self.particles.sleep.timer.is_empty() {
+            self.particles.sleep.timer[i] = 0.0;
+        }
+        let id = self.particles.id[i];
+        if self.active.lists_valid {
+            self.active.woken.push(id);
+        } else {
+            self.active.pending.push(id);
         }
     }
 

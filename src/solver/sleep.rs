@@ -42,6 +42,32 @@ pub(crate) struct Counts {
     pub intermediate: usize,
 }
 
+/// Awake and Intermediate counts and what stopped, of one chunk of the classification's
+/// apply pass (a scratch buffer, reused between steps).
+pub(crate) type ChunkCounts = (usize, usize, Stopped);
+
+/// Sums over the particles that stopped in one classification, per unit particle mass:
+/// `sum |v|^2 / 2` and `sum v` of the velocities that were zeroed.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct Stopped {
+    /// Particles that stopped.
+    pub count: usize,
+    /// `sum |v|^2 / 2`, m²/s².
+    pub half_v2: f64,
+    /// `sum v`, m/s.
+    pub v: [f64; 3],
+}
+
+impl Stopped {
+    fn add(&mut self, o: &Stopped) {
+        self.count += o.count;
+        self.half_v2 += o.half_v2;
+        for k in 0..3 {
+            self.v[k] += o.v[k];
+        }
+    }
+}
+
 const AWAKE: u8 = ParticleState::Awake as u8;
 const INTER: u8 = ParticleState::Intermediate as u8;
 const ASLEEP: u8 = ParticleState::Asleep as u8;
@@ -70,7 +96,8 @@ pub(crate) fn classify(
     dt: f32,
     newcomers: &mut Vec<u32>,
     found: &mut Vec<Vec<u32>>,
-) -> Counts {
+    chunk_counts: &mut Vec<ChunkCounts>,
+) -> (Counts, Stopped) {
     debug_assert_eq!(outside.len(), active.len());
     let nchunks = active.len().div_ceil(CHUNK);
     found.resize_with(nchunks, Vec::new);
@@ -234,7 +261,7 @@ pub(crate) fn classify(
     let timer = super::scatter::Scatter::new(&mut sleep.timer);
     let (flags, pressure, density) = (&*flags, &*pressure, &*density);
     let adaptive = matches!(mode, SleepMode::Adaptive(_));
-    let apply = |i: usize| -> (usize, usize) {
+    let apply = |i: usize, stopped: &mut Stopped| -> (usize, usize) {
         // SAFETY: each slot is applied once (active entries and newcomers are disjoint), and
         // only through these scatters.
         unsafe {
@@ -259,8 +286,15 @@ pub(crate) fn classify(
             };
             flags[i].store((f & flag::LISTED) | fell, Ordering::Relaxed);
             if old == AWAKE && new != AWAKE {
-                // stops: zero velocity, remember what it stopped with
-                rows.get(i).set_vel(crate::math::Vector::ZERO);
+                // stops: zero velocity (counted), remember what it stopped with
+                let row = rows.get(i);
+                let v = row.vel();
+                stopped.count += 1;
+                stopped.half_v2 += 0.5 * v.length_squared() as f64;
+                stopped.v[0] += v.x as f64;
+                stopped.v[1] += v.y as f64;
+                stopped.v[2] += v.z as f64;
+                row.set_vel(crate::math::Vector::ZERO);
                 *p_ref.get(i) = pressure[i];
                 *d_ref.get(i) = f32::NAN;
                 if adaptive {
@@ -276,22 +310,28 @@ pub(crate) fn classify(
             ((new == AWAKE) as usize, (new == INTER) as usize)
         }
     };
-    let count = |ids: &[u32]| {
+    // per chunk, then summed in chunk order: the float sums do not depend on the threads
+    let mut count = |ids: &[u32], total: &mut Counts, stopped: &mut Stopped| {
         ids.par_chunks(CHUNK)
             .map(|ids| {
-                ids.iter().fold((0, 0), |acc, &i| {
-                    let (a, b) = apply(i as usize);
+                let mut stopped = Stopped::default();
+                let (a, b) = ids.iter().fold((0, 0), |acc, &i| {
+                    let (a, b) = apply(i as usize, &mut stopped);
                     (acc.0 + a, acc.1 + b)
-                })
+                });
+                (a, b, stopped)
             })
-            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+            .collect_into_vec(chunk_counts);
+        for (a, b, st) in chunk_counts.iter() {
+            total.awake += a;
+            total.intermediate += b;
+            stopped.add(st);
+        }
     };
-    let (a1, i1) = count(active);
-    let (a2, i2) = count(newcomers);
-    Counts {
-        awake: a1 + a2,
-        intermediate: i1 + i2,
-    }
+    let (mut total, mut stopped) = (Counts::default(), Stopped::default());
+    count(active, &mut total, &mut stopped);
+    count(newcomers, &mut total, &mut stopped);
+    (total, stopped)
 }
 
 /// Whether a fluid neighbour within the support of the active entry at `pos` (slot `i`)

@@ -30,12 +30,17 @@ use rayon::prelude::*;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Centroid {
     None,
-    /// Fluid neighbours only (the paper's `d_i`).
-    Fluid,
-    /// Fluid neighbours and boundary samples weighted by `psi`, for the particles that are not
-    /// Awake (the adaptive criteria compare it only there). The first value after a particle
-    /// stops becomes its reference (`d_ref`, NaN until then).
-    WithBoundary,
+    /// Fluid neighbours weighted by their mass and boundary samples weighted by `psi` (the
+    /// paper's `d_i`, "the normalized center of mass of its neighbors", with the walls' Akinci
+    /// masses counted, so that a layer touching a wall is not surface), for every member that
+    /// is Awake or Intermediate (`every_member`, the paper's criterion reads it there) or for
+    /// those that are not Awake (the adaptive criteria compare it only there). The first value
+    /// after a particle stops becomes its reference (`d_ref`, NaN until then; only the adaptive
+    /// mode reads it).
+    WithBoundary {
+        /// Also for the Awake members.
+        every_member: bool,
+    },
 }
 
 /// Outputs of the density pass, written at the slots of the active particles.
@@ -83,8 +88,9 @@ pub(crate) fn density_pass(
             let p = rows[i].pos();
             let want_c = match centroid {
                 Centroid::None => false,
-                Centroid::Fluid => true,
-                Centroid::WithBoundary => state[i] != crate::fluid::ParticleState::Awake as u8,
+                Centroid::WithBoundary { every_member } => {
+                    every_member || state[i] != crate::fluid::ParticleState::Awake as u8
+                }
             };
             let want_extra = want_md || want_c;
             let s = simd::density_sums(eqs, rows, brows, fl, bl, p, want_extra);
@@ -106,15 +112,7 @@ pub(crate) fn density_pass(
                 }
                 match centroid {
                     Centroid::None => {}
-                    Centroid::Fluid => {
-                        let d = if s.count > 0 {
-                            s.cf.length() / s.count as f32
-                        } else {
-                            f32::INFINITY
-                        };
-                        cdist.write(i, d);
-                    }
-                    Centroid::WithBoundary if want_c => {
+                    Centroid::WithBoundary { .. } if want_c => {
                         let w = mass * s.count as f32 + s.psi;
                         let d = if w > 0.0 {
                             (s.cf * mass + s.cb).length() / w
@@ -127,7 +125,7 @@ pub(crate) fn density_pass(
                             *r = d;
                         }
                     }
-                    Centroid::WithBoundary => {}
+                    Centroid::WithBoundary { .. } => {}
                 }
             }
         }

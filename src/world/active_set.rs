@@ -10,7 +10,7 @@
 
 use crate::grid::{GridScratch, UniformGrid};
 use crate::solver::neighbors::NeighborLists;
-use crate::solver::sleep::Counts;
+use crate::solver::sleep::{ChunkCounts, Counts, Stopped};
 
 /// The particles with neighbour lists, and what finds their neighbours.
 #[derive(Debug)]
@@ -34,6 +34,10 @@ pub(super) struct ActiveSet {
     pub newcomers: Vec<u32>,
     /// Per-chunk scratch of the classification's flood fill.
     pub found: Vec<Vec<u32>>,
+    /// Per-chunk scratch of the classification's apply pass.
+    pub chunk_counts: Vec<ChunkCounts>,
+    /// What the particles that stopped in this step's classification carried.
+    pub stopped: Stopped,
     /// Per member: whether its fluid list reaches a particle outside the set
     /// (`sleep::lists_reach_outside`; sleeping only).
     pub outside: Vec<bool>,
@@ -70,6 +74,8 @@ impl Default for ActiveSet {
             woken: Vec::new(),
             newcomers: Vec::new(),
             found: Vec::new(),
+            chunk_counts: Vec::new(),
+            stopped: Stopped::default(),
             outside: Vec::new(),
             needs_compaction: true,
             counts: Counts::default(),

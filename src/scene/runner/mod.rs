@@ -112,11 +112,15 @@ pub struct FrameRecord {
     pub emitted: u64,
     /// Particles the drains removed at the end of the frame.
     pub drained: u64,
+    /// Kinetic energy the sleeping strategy removed during the frame (the velocities of the
+    /// particles that stopped), J ([`crate::StepStats::sleep_energy_removed`]).
+    #[serde(default)]
+    pub sleep_energy_removed: f64,
 }
 
 impl FrameRecord {
     /// The CSV header of `stats.csv`, which is also the field order.
-    pub const COLUMNS: [&'static str; 21] = [
+    pub const COLUMNS: [&'static str; 22] = [
         "time",
         "dt",
         "substeps",
@@ -138,6 +142,7 @@ impl FrameRecord {
         "particles",
         "emitted",
         "drained",
+        "sleep_energy_removed",
     ];
 
     /// The columns [`crate::io::plot_statistics`] draws.
@@ -461,6 +466,7 @@ impl SceneRunner {
                 line.density_s += f.times.density;
                 line.forces_s += f.times.forces;
                 line.integrate_s += f.times.integrate;
+                line.sleep_energy_removed += f.sleep_energy_removed;
                 if f.substeps == 0 {
                     break;
                 }

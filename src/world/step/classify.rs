@@ -19,6 +19,7 @@ impl FluidWorld {
     /// active set's lists in step with the result.
     pub(super) fn classify_stage(&mut self, eqs: &Eqs) {
         let sleeping = self.sleep != SleepMode::Off;
+        self.active.stopped = sleep::Stopped::default();
         if !(sleeping && self.active.lists_valid && self.steps > 0) {
             // the rebuild takes the woken particles in
             let woken = std::mem::take(&mut self.active.woken);
@@ -33,7 +34,7 @@ impl FluidWorld {
             support2: self.kernel.support() * self.kernel.support(),
         };
         let a = &mut self.active;
-        a.counts = sleep::classify(
+        (a.counts, a.stopped) = sleep::classify(
             &mut self.particles,
             &a.lists,
             &a.slots,
@@ -43,6 +44,7 @@ impl FluidWorld {
             self.last_dt,
             &mut a.newcomers,
             &mut a.found,
+            &mut a.chunk_counts,
         );
         // before the members that fell asleep may be dropped below: their forces on measured
         // objects are kept (world/resting.rs)

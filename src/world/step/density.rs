@@ -12,8 +12,10 @@ impl FluidWorld {
     pub(super) fn density_stage(&mut self, eqs: &Eqs) {
         let centroid = match self.sleep {
             SleepMode::Off => wcsph::Centroid::None,
-            SleepMode::Paper(_) => wcsph::Centroid::Fluid,
-            SleepMode::Adaptive(_) => wcsph::Centroid::WithBoundary,
+            SleepMode::Paper(_) => wcsph::Centroid::WithBoundary { every_member: true },
+            SleepMode::Adaptive(_) => wcsph::Centroid::WithBoundary {
+                every_member: false,
+            },
         };
         let p = &mut self.particles;
         let a = &self.active;

@@ -15,6 +15,7 @@ mod time_step;
 
 use super::FluidWorld;
 use crate::error::SphResult;
+use crate::math::Vector;
 use crate::stats::{StageTimes, StepStats};
 use std::time::Instant;
 
@@ -42,6 +43,7 @@ impl FluidWorld {
         let v_max = stage(&mut t.integrate, || self.integrate_stage(dt, a_max))?;
         let solids = stage(&mut t.solids, || self.solid_stage(dt))?;
         let counts = stage(&mut t.finish, || self.finish_stage(dt, v_max, &solids));
+        let (stopped, m) = (self.active.stopped, self.particle_mass() as f64);
         Ok(StepStats {
             dt,
             dt_limit: limit,
@@ -54,6 +56,13 @@ impl FluidWorld {
             processed: counts.awake + counts.intermediate,
             solid_corrections: solids.moved,
             solid_unresolved: solids.unresolved,
+            stopped: stopped.count,
+            sleep_energy_removed: stopped.half_v2 * m,
+            sleep_momentum_removed: Vector::new(
+                (stopped.v[0] * m) as f32,
+                (stopped.v[1] * m) as f32,
+                (stopped.v[2] * m) as f32,
+            ),
             times: t,
         })
     }
