@@ -45,7 +45,7 @@ pub mod world;
 pub use error::{SphError, SphResult};
 pub use fluid::ParticleState;
 pub use params::{
-    AdaptiveSleep, FluidParams, NegativePressure, PaperSleep, Periodic, RepulsionReference,
+    AdaptiveSleep, Domain, FluidParams, NegativePressure, PaperSleep, Periodic, RepulsionReference,
     SimdMode, SleepMode, SolverParams, SpeedOfSound, Viscosity,
 };
 pub use stats::{DensityError, DtLimit, FrameReport, StageTimes, StateCounts, StepStats};

@@ -1,6 +1,7 @@
 //! Fluid and solver parameters, validated when a world is built.
 
 use crate::error::{SphError, SphResult};
+use crate::math::Vector;
 use serde::{Deserialize, Serialize};
 
 /// How the stiffness of the Tait equation is chosen.
@@ -188,6 +189,11 @@ pub enum SimdMode {
     Scalar,
 }
 
+/// A fixed time step ([`SolverParams::fixed_dt`]) more than this many times the acoustic CFL
+/// limit `cfl_factor h / c_s` is refused: the clamping to the stable step would take every
+/// substep, so the setting means nothing.
+pub const FIXED_DT_MAX_OVER_CFL: f32 = 10.0;
+
 /// Numerical parameters of the solver.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -200,6 +206,13 @@ pub struct SolverParams {
     pub viscous_factor: f32,
     /// Upper bound on the time step in seconds (also the step when nothing else limits it).
     pub max_dt: f32,
+    /// A fixed time step in seconds instead of the adaptive one (`None`, the default): every
+    /// substep takes it (`max_dt` does not apply), unless the CFL, force or viscous condition
+    /// allows less, in which case the substep is clamped to that condition and
+    /// [`crate::StepStats::dt_limit`] names it (the command line warns). A fixed step more than
+    /// [`FIXED_DT_MAX_OVER_CFL`] times the acoustic CFL limit `cfl_factor h / c_s` is refused
+    /// by the first substep, before anything moves (an error naming `solver.fixed_dt`).
+    pub fixed_dt: Option<f32>,
     /// Most substeps one call to [`crate::FluidWorld::step_frame`] may take. When reached,
     /// the frame ends early: the returned report says so and gives the time actually covered.
     pub max_substeps_per_frame: u32,
@@ -212,6 +225,58 @@ pub struct SolverParams {
     pub simd: SimdMode,
     /// Periodic boundaries (none by default).
     pub periodic: Periodic,
+    /// Where particles may be (`None`: anywhere). A particle whose centre leaves the box is
+    /// removed at the end of the substep and counted ([`crate::StepStats::escaped`]), so that
+    /// a splash falling out of an open tank does not fall forever, growing the speed that sets
+    /// the time step and the grid's box. Scene files get one derived from the scene
+    /// (`scenes/README.md`).
+    pub domain: Option<Domain>,
+}
+
+/// An axis-aligned box particles must stay in ([`SolverParams::domain`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Domain {
+    /// Lower corner, m.
+    pub min: Vector,
+    /// Upper corner, m.
+    pub max: Vector,
+}
+
+impl Domain {
+    /// The box from `min` to `max`.
+    pub fn new(min: Vector, max: Vector) -> Self {
+        Self { min, max }
+    }
+
+    /// Whether `p` lies inside (a NaN position does not: the step reports it first).
+    #[inline]
+    pub fn contains(&self, p: Vector) -> bool {
+        p.cmpge(self.min).all() && p.cmple(self.max).all()
+    }
+
+    /// Checks that the corners are finite and `min < max` on every axis; the error names
+    /// `field`.
+    pub fn validate(&self, field: &str) -> SphResult<()> {
+        if !(self.min.is_finite() && self.max.is_finite()) {
+            return Err(SphError::invalid(
+                field,
+                format!(
+                    "corners must be finite, got {:?} and {:?}",
+                    self.min, self.max
+                ),
+            ));
+        }
+        if !self.min.cmplt(self.max).all() {
+            return Err(SphError::invalid(
+                field,
+                format!(
+                    "min must be below max on every axis, got {:?} and {:?}",
+                    self.min, self.max
+                ),
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl Default for SolverParams {
@@ -221,10 +286,12 @@ impl Default for SolverParams {
             force_factor: 0.25,
             viscous_factor: 0.125,
             max_dt: 0.005,
+            fixed_dt: None,
             max_substeps_per_frame: 2000,
             neighbor_skin: 0.1,
             simd: SimdMode::Auto,
             periodic: Periodic::default(),
+            domain: None,
         }
     }
 }
@@ -295,6 +362,12 @@ impl SolverParams {
         positive("solver.force_factor", self.force_factor)?;
         positive("solver.viscous_factor", self.viscous_factor)?;
         positive("solver.max_dt", self.max_dt)?;
+        if let Some(dt) = self.fixed_dt {
+            positive("solver.fixed_dt", dt)?;
+        }
+        if let Some(d) = &self.domain {
+            d.validate("solver.domain")?;
+        }
         if self.max_substeps_per_frame == 0 {
             return Err(SphError::invalid(
                 "solver.max_substeps_per_frame",

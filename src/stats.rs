@@ -15,6 +15,8 @@ pub enum DtLimit {
     Viscous,
     /// [`crate::SolverParams::max_dt`].
     MaxDt,
+    /// [`crate::SolverParams::fixed_dt`] (no stability condition allowed less).
+    Fixed,
     /// The end of the frame.
     FrameEnd,
 }
@@ -124,6 +126,12 @@ pub struct StepStats {
     /// Particles still inside a solid after the solid pass (squeezed between two solids closer
     /// than its stand-off); left where the last correction put them.
     pub solid_unresolved: usize,
+    /// Particles removed in this step because they left the world's domain
+    /// ([`crate::SolverParams::domain`]).
+    pub escaped: usize,
+    /// A fixed time step ([`crate::SolverParams::fixed_dt`]) was clamped in this step to the
+    /// stability condition [`StepStats::dt_limit`] names.
+    pub fixed_dt_clamped: bool,
     /// Particles that stopped in this step's classification (Awake to Intermediate or Asleep):
     /// the sleeping strategy zeroes their velocity.
     pub stopped: usize,
@@ -157,6 +165,12 @@ pub struct FrameReport {
     /// Particles left inside a solid, summed over the substeps
     /// ([`StepStats::solid_unresolved`]).
     pub solid_unresolved: u64,
+    /// Particles removed because they left the domain, summed over the substeps
+    /// ([`StepStats::escaped`]).
+    pub escaped: u64,
+    /// Substeps whose fixed time step was clamped to a stability condition
+    /// ([`StepStats::fixed_dt_clamped`]).
+    pub fixed_dt_clamped: u32,
     /// Kinetic energy the sleeping strategy removed, J, summed over the substeps
     /// ([`StepStats::sleep_energy_removed`]).
     pub sleep_energy_removed: f64,
@@ -179,6 +193,8 @@ impl FrameReport {
             neighbor_rebuilds: 0,
             solid_corrections: 0,
             solid_unresolved: 0,
+            escaped: 0,
+            fixed_dt_clamped: 0,
             sleep_energy_removed: 0.0,
             sleep_momentum_removed: Vector::ZERO,
             times: StageTimes::default(),
@@ -194,6 +210,8 @@ impl FrameReport {
         self.neighbor_rebuilds += s.rebuilt_neighbors as u32;
         self.solid_corrections += s.solid_corrections as u64;
         self.solid_unresolved += s.solid_unresolved as u64;
+        self.escaped += s.escaped as u64;
+        self.fixed_dt_clamped += s.fixed_dt_clamped as u32;
         self.sleep_energy_removed += s.sleep_energy_removed;
         self.sleep_momentum_removed += s.sleep_momentum_removed;
         self.times.add(&s.times);

@@ -7,7 +7,7 @@ use crate::grid::UniformGrid;
 use crate::kernel::CubicSpline;
 use crate::math::{Pose, Vector};
 use crate::params::SleepMode;
-use crate::params::{FluidParams, NegativePressure, SolverParams, SpeedOfSound};
+use crate::params::{Domain, FluidParams, NegativePressure, SolverParams, SpeedOfSound};
 use crate::solver::eqs::Eqs;
 use crate::solver::wcsph::ChunkForces;
 use crate::stats::{DensityError, FrameReport, StateCounts, StepStats};
@@ -176,6 +176,7 @@ impl FluidWorldBuilder {
             time: 0.0,
             steps: 0,
             v_max: 0.0,
+            escaped: 0,
             ghosts: Default::default(),
         })
     }
@@ -211,7 +212,11 @@ pub struct FluidWorld {
     c_s: Option<f32>,
     time: f64,
     steps: u64,
+    /// Largest particle speed after the last substep, raised by kicks and added particles
+    /// since (the next substep's CFL condition reads it).
     v_max: f32,
+    /// Particles removed because they left the domain, since the world was built.
+    escaped: u64,
     /// Ghost particles of the periodic axes (empty without them).
     ghosts: periodic::Ghosts,
 }
@@ -385,6 +390,8 @@ impl FluidWorld {
             self.particles.enable_sleep_data();
         }
         for (p, v) in positions.iter().zip(vels) {
+            // the next substep's CFL condition must see the new particles' speeds
+            self.v_max = self.v_max.max(v.length());
             let id = self.particles.push(*p, v, rho0);
             self.active.pending.push(id);
         }
@@ -561,6 +568,22 @@ impl FluidWorld {
         (i != NO_INDEX).then(|| self.data_at(i as usize))
     }
 
+    /// Sets the domain particles must stay in ([`SolverParams::domain`]; `None`: anywhere).
+    /// The error names `solver.domain` and changes nothing.
+    pub fn set_domain(&mut self, domain: Option<Domain>) -> SphResult<()> {
+        if let Some(d) = &domain {
+            d.validate("solver.domain")?;
+        }
+        self.solver.domain = domain;
+        Ok(())
+    }
+
+    /// Particles removed because they left the domain since the world was built (each
+    /// substep's count is [`StepStats::escaped`]).
+    pub fn escaped(&self) -> u64 {
+        self.escaped
+    }
+
     /// Sets a particle's velocity. The value is not checked here: a non-finite velocity is
     /// reported by the next step as [`SphError::NonFinite`].
     ///
@@ -569,6 +592,8 @@ impl FluidWorld {
     pub fn set_velocity(&mut self, id: ParticleId, velocity: Vector) -> SphResult<()> {
         let i = self.index(id)?;
         self.particles.rows[i].set_vel(velocity);
+        // the next substep's CFL condition must see the kick (a NaN is caught by the step)
+        self.v_max = self.v_max.max(velocity.length());
         self.wake(i);
         Ok(())
     }

@@ -1,5 +1,7 @@
 //! Buoyancy through the Rapier coupling (issue 4): the fluid's force on a fixed submerged box,
 //! a floating flat box (Archimedes), a sinking and a floating sphere.
+//! The bodies use Rapier's default sleeping (`can_sleep` true): the fluid wakes a body it pushes
+//! differently (docs/coupling.md, "Two sleeping systems"), so no work-around is needed.
 
 mod common;
 
@@ -349,9 +351,7 @@ fn archimedes_in(mode: CouplingMode) {
     let draft = rho_s / RHO0 * by as f64;
     let release = nw as f32 * S + 3.0 * S + 0.5 * by;
     let (body, collider) = physics.insert(
-        RigidBodyBuilder::dynamic()
-            .translation(Vector::new(0.5 * inner.x, release, 0.5 * inner.z))
-            .can_sleep(false),
+        RigidBodyBuilder::dynamic().translation(Vector::new(0.5 * inner.x, release, 0.5 * inner.z)),
         ColliderBuilder::cuboid(0.5 * bx, 0.5 * by, 0.5 * bx).density(rho_s as f32),
     );
     assert!(((physics.bodies[body].mass() as f64) / mass - 1.0).abs() < 1e-4);
@@ -471,9 +471,7 @@ fn sink_and_float_in(mode: CouplingMode) {
     let release = nw as f32 * S + 3.0 * S + r;
     let mut ball = |x: f32, rho: f32| {
         physics.insert(
-            RigidBodyBuilder::dynamic()
-                .translation(Vector::new(x, release, 0.5 * inner.z))
-                .can_sleep(false),
+            RigidBodyBuilder::dynamic().translation(Vector::new(x, release, 0.5 * inner.z)),
             ColliderBuilder::ball(r).density(rho),
         )
     };

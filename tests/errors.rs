@@ -333,12 +333,15 @@ fn nan_injection_reported() {
     );
 }
 
-/// A step that would overflow in integration returns `NonFinite` before it writes anything
-/// (the error contract, docs/architecture.md): every particle, the one named included, keeps
-/// its position and velocity, and the clock does not advance. The overflow: a particle at the
-/// largest finite coordinate, given a (finite) speed that carries it past it within the step.
-/// The speed is set between steps, so the step's time step is the one the previous speeds
-/// allowed.
+/// A step that would overflow returns `NonFinite` before it writes anything (the error
+/// contract, docs/architecture.md): every particle, the one named included, keeps its position
+/// and velocity, and the clock does not advance. The overflow: a particle at the largest finite
+/// coordinate, given a finite speed (1e36 m/s) whose square overflows `f32`. Since a kick
+/// counts in the very next substep's CFL condition (docs/stability.md), the step would be zero
+/// long; it is refused before it runs, naming the particle. (Before, the kick was taken one
+/// step late and the integration itself overflowed; the integration's own guard is now a
+/// safety net that finite speeds and accelerations under the CFL and force conditions cannot
+/// reach.)
 #[test]
 fn integration_overflow_leaves_state_unchanged() {
     let id = ParticleId::from_raw(21);

@@ -62,6 +62,10 @@ fn key(cell: &str) -> String {
 /// A default cell as a JSON value: a number, a quoted string (`` `"auto"` ``) or a vector
 /// (`` `[0, -9.81, 0]` ``).
 fn value(cell: &str, what: &str) -> Value {
+    // an optional setting without a default (`Option` in the code, `null` serialised)
+    if cell == "none" {
+        return Value::Null;
+    }
     serde_json::from_str(cell.trim_matches('`'))
         .unwrap_or_else(|e| panic!("scenes/README.md, {what}: default {cell} is not a value: {e}"))
 }
@@ -248,8 +252,23 @@ fn table_rows(heading: &str) -> BTreeMap<String, String> {
 #[test]
 fn solver_table_is_the_code_default() {
     // SolverParams fields that are not scene-file keys
-    const NOT_SCENE_KEYS: [&str; 1] = ["periodic"];
-    let rows = table_rows("## `[solver]`");
+    const NOT_SCENE_KEYS: [&str; 2] = ["periodic", "domain"];
+    // `domain` is given in a scene file by its two corners; without them the scene derives it
+    // when it is built (checked below)
+    const CORNERS: [&str; 2] = ["domain_min", "domain_max"];
+    let mut rows = table_rows("## `[solver]`");
+    for corner in CORNERS {
+        assert_eq!(
+            rows.remove(corner).as_deref(),
+            Some("derived"),
+            "scenes/README.md, [solver]: `{corner}` documented as derived"
+        );
+    }
+    let derived = scene("", "").build().expect("scene builds");
+    assert!(
+        derived.fluid.solver_params().domain.is_some(),
+        "a scene without domain corners gets a derived domain"
+    );
     let code = fields(&SolverParams::default());
     let resolved = fields(&scene("", "").solver);
     let balanced = presets()["balanced"].1;

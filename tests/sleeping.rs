@@ -742,3 +742,82 @@ fn wake_is_classified_in_the_same_step() {
         assert_eq!(stale, 0, "{name}: sleeping particles next to awake ones");
     }
 }
+
+/// Paper mode can sleep next to walls: its centroid distance `d_i` counts boundary samples
+/// with their Akinci masses `psi` (docs/sleeping.md, "The two criteria"), so a particle of the
+/// layer touching a wall has its neighbours' mass centre about where it is and is not taken for
+/// surface. In a pool settled with damping, every particle below the top layer's Intermediate
+/// ring (more than the kernel support and half a spacing below the top) must be asleep, those
+/// touching the side walls and the floor included; most of the top layer (where `d_i >= D`)
+/// stays Awake, as the paper's criterion (iii) says. Before (fluid
+/// neighbours only), the layers touching the walls counted as surface and stayed Awake with
+/// their Intermediate rings: measured at commit 5b99a38, 537 of the 724 particles below the
+/// top layer's ring active, all 324 touching a wall among them (now 0 of 720).
+#[test]
+fn paper_mode_sleeps_at_walls() {
+    let s = 0.025;
+    let (side, depth) = (0.3f32, 0.2f32);
+    let mut w = pool(
+        s,
+        Vector::new(side, 0.4, side),
+        depth,
+        SleepMode::Paper(PaperSleep::default()),
+    );
+    let ids: Vec<ParticleId> = w.particles().map(|p| p.id).collect();
+    while w.time() < 1.5 {
+        w.substep(1.0).expect("step");
+        if w.time() < 0.8 {
+            for &id in &ids {
+                let v = w.particle(id).expect("live").velocity;
+                w.set_velocity(id, v * DAMPING).expect("live");
+            }
+        }
+    }
+    let top = w
+        .particles()
+        .map(|p| p.position.y)
+        .fold(f32::NEG_INFINITY, f32::max);
+    // below the top layer's Intermediate ring: the kernel support and half a layer
+    let deep_below = w.kernel().support() + 0.5 * s;
+    let (mut deep, mut deep_active, mut wall, mut wall_active) = (0, 0, 0, 0);
+    let mut top_awake = (0, 0);
+    for p in w.particles() {
+        let x = p.position;
+        let at_wall = x.x < s || x.z < s || x.x > side - s || x.z > side - s || x.y < s;
+        if x.y > top - 0.5 * s {
+            top_awake.0 += (p.state == ParticleState::Awake) as usize;
+            top_awake.1 += 1;
+        }
+        if x.y < top - deep_below {
+            deep += 1;
+            let active = p.state != ParticleState::Asleep;
+            deep_active += active as usize;
+            if at_wall {
+                wall += 1;
+                wall_active += active as usize;
+            }
+        }
+    }
+    println!(
+        "{:?}; below the surface layers: {deep_active} of {deep} active, at the walls \
+         {wall_active} of {wall}; top layer Awake {} of {}",
+        w.state_counts(),
+        top_awake.0,
+        top_awake.1
+    );
+    assert!(
+        wall > 0 && deep > wall,
+        "the pool has wall and core particles"
+    );
+    assert_eq!(
+        deep_active, 0,
+        "paper mode: {deep_active} of {deep} particles below the surface layers still active \
+         ({wall_active} of {wall} touching a wall)"
+    );
+    assert!(
+        top_awake.0 * 2 > top_awake.1,
+        "the free surface (d_i >= D) must stay Awake: {} of {}",
+        top_awake.0,
+        top_awake.1
+    );
+}

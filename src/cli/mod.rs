@@ -392,9 +392,20 @@ pub fn run(opts: &RunOptions) -> CliResult {
     if opts.resume.is_none() {
         report(runner.frame(), runner.record(), total_steps);
     }
+    let mut warned_clamp = false;
     while !runner.is_finished() {
         let line = runner.step_frame()?;
         total_steps += line.substeps as u64;
+        if line.fixed_dt_clamped > 0 && !warned_clamp {
+            warned_clamp = true;
+            eprintln!(
+                "warning: solver.fixed_dt was clamped to the stable step in {} of the {} \
+                 substeps of frame {} (stats.csv, column fixed_dt_clamped, counts every frame)",
+                line.fixed_dt_clamped,
+                line.substeps,
+                runner.frame()
+            );
+        }
         report(runner.frame(), &line, total_steps);
     }
     if let Some(b) = &bar {

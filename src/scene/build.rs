@@ -6,6 +6,7 @@ use crate::coupling::{
     CoupledFrame, CouplingMode, CouplingOptions, RapierCoupling, box_tank_colliders,
 };
 use crate::math::{Pose, Vector};
+use crate::params::Domain;
 use crate::world::{BoundaryOptions, FluidWorld};
 use rapier3d::prelude::{
     ColliderBuilder, ColliderHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
@@ -231,6 +232,12 @@ impl Scene {
                     friction: self.file.rapier.fluid_friction.unwrap_or(1.0),
                     ..CouplingOptions::default()
                 });
+        if self.solver.domain.is_none() {
+            let domain = self.derived_domain(&physics);
+            fluid
+                .set_domain(Some(domain))
+                .map_err(|e| lib("solver", e))?;
+        }
         Ok(BuiltScene {
             coupling,
             fluid,
@@ -240,6 +247,47 @@ impl Scene {
         })
     }
 }
+
+impl Scene {
+    /// The domain of a scene that sets none (`solver.domain_min` / `domain_max`): the box of
+    /// its tanks, blocks, colliders (as placed at t = 0) and emitters, grown on every side by
+    /// half its largest extent and at least [`DOMAIN_MARGIN_SPACINGS`] spacings, so that a
+    /// splash may fly well above and beside the tank but a particle that falls out of it is
+    /// removed (and counted) rather than falling forever.
+    pub fn derived_domain(&self, physics: &PhysicsWorld) -> Domain {
+        let mut lo = Vector::splat(f32::INFINITY);
+        let mut hi = Vector::splat(f32::NEG_INFINITY);
+        let mut add = |a: Vector, b: Vector| {
+            lo = lo.min(a.min(b));
+            hi = hi.max(a.max(b));
+        };
+        for t in &self.file.tank {
+            add(v3(t.min), v3(t.max));
+        }
+        for b in &self.file.block {
+            add(v3(b.min), v3(b.max));
+        }
+        for e in &self.file.emitter {
+            let p = v3(e.position);
+            add(p - Vector::splat(e.radius), p + Vector::splat(e.radius));
+        }
+        for (_, c) in physics.colliders.iter() {
+            let aabb = c.compute_aabb();
+            if aabb.mins.is_finite() && aabb.maxs.is_finite() {
+                add(aabb.mins, aabb.maxs);
+            }
+        }
+        if !(lo.is_finite() && hi.is_finite()) {
+            (lo, hi) = (Vector::ZERO, Vector::ZERO);
+        }
+        let extent = (hi - lo).max_element();
+        let margin = (0.5 * extent).max(DOMAIN_MARGIN_SPACINGS * self.fluid.spacing);
+        Domain::new(lo - Vector::splat(margin), hi + Vector::splat(margin))
+    }
+}
+
+/// Least margin of a derived domain ([`Scene::derived_domain`]), in spacings.
+pub const DOMAIN_MARGIN_SPACINGS: f32 = 20.0;
 
 /// Seed of the blocks' jitter ([`Scene::block_jitter`]).
 const JITTER_SEED: u64 = 0x5eed;

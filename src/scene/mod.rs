@@ -54,7 +54,7 @@ pub use schema::SceneFile;
 use crate::SphError;
 use crate::math::Vector;
 use crate::params::{
-    AdaptiveSleep, FluidParams, NegativePressure, PaperSleep, RepulsionReference, SimdMode,
+    AdaptiveSleep, Domain, FluidParams, NegativePressure, PaperSleep, RepulsionReference, SimdMode,
     SleepMode, SolverParams, SpeedOfSound, Viscosity,
 };
 use schema::*;
@@ -740,6 +740,7 @@ fn resolve(file: SceneFile, origin: &str, src: &str) -> FResult<Scene> {
         force_factor: s.force_factor.unwrap_or(d.force_factor),
         viscous_factor: s.viscous_factor.unwrap_or(d.viscous_factor),
         max_dt: s.max_dt.unwrap_or(d.max_dt),
+        fixed_dt: s.fixed_dt,
         max_substeps_per_frame: s.max_substeps_per_frame.unwrap_or(d.max_substeps_per_frame),
         neighbor_skin: s.neighbor_skin.unwrap_or(d.neighbor_skin),
         simd: match s.simd {
@@ -747,6 +748,23 @@ fn resolve(file: SceneFile, origin: &str, src: &str) -> FResult<Scene> {
             _ => SimdMode::Auto,
         },
         periodic: d.periodic,
+        // without both corners, derived from the scene when it is built (Scene::build)
+        domain: match (s.domain_min, s.domain_max) {
+            (Some(a), Some(b)) => Some(Domain::new(v3(a), v3(b))),
+            (None, None) => None,
+            (Some(_), None) => {
+                return Err(ferr(
+                    "solver.domain_max",
+                    "must be given with solver.domain_min",
+                ));
+            }
+            (None, Some(_)) => {
+                return Err(ferr(
+                    "solver.domain_min",
+                    "must be given with solver.domain_max",
+                ));
+            }
+        },
     };
     solver.validate().map_err(lib_err)?;
 

@@ -145,6 +145,12 @@ pub struct SolverSection {
     pub viscous_factor: Option<f32>,
     /// Largest time step, s.
     pub max_dt: Option<f32>,
+    /// Fixed time step, s.
+    pub fixed_dt: Option<f32>,
+    /// Lower corner of the domain, m.
+    pub domain_min: Option<Vec3>,
+    /// Upper corner of the domain, m.
+    pub domain_max: Option<Vec3>,
     /// Most substeps per frame.
     pub max_substeps_per_frame: Option<u32>,
     /// Verlet skin, fraction of the support radius.

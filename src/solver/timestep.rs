@@ -4,7 +4,7 @@ use crate::params::SolverParams;
 use crate::stats::DtLimit;
 
 /// The largest `dt` meeting the CFL, force and viscous conditions with smoothing length `h`,
-/// capped by `max_dt` and `remaining`.
+/// capped by `max_dt` (or, with a fixed step, that step) and `remaining`.
 pub fn time_step(
     p: &SolverParams,
     h: f32,
@@ -14,8 +14,10 @@ pub fn time_step(
     nu: f32,
     remaining: f32,
 ) -> (f32, DtLimit) {
-    let mut dt = p.max_dt;
-    let mut limit = DtLimit::MaxDt;
+    let (mut dt, mut limit) = match p.fixed_dt {
+        Some(fixed) => (fixed, DtLimit::Fixed),
+        None => (p.max_dt, DtLimit::MaxDt),
+    };
     let mut take = |cand: f32, l: DtLimit| {
         if cand < dt {
             dt = cand;

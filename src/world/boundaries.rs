@@ -62,6 +62,9 @@ pub(super) struct BoundaryObject {
     pub force: BoundaryForce,
     /// The solid the samples bound, in the object's frame: particles found inside are put back.
     pub solid: Option<SharedShape>,
+    /// Largest speed of its samples as last placed, m/s (a conveyor's surface speed stays in
+    /// the time step's CFL condition for as long as it runs, not only for the first substep).
+    pub speed: f32,
 }
 
 impl FluidWorld {
@@ -105,6 +108,7 @@ impl FluidWorld {
             rows: Vec::new(),
             force: BoundaryForce::default(),
             solid: None,
+            speed: 0.0,
         }));
         self.boundary.dirty = true;
         self.active.lists_valid = false;
@@ -172,6 +176,9 @@ impl FluidWorld {
         }
         self.boundary.drift += moved2.sqrt();
         self.boundary.v_max = self.boundary.v_max.max(v2.sqrt());
+        if let Some(b) = self.boundary.objects[handle.index()].as_mut() {
+            b.speed = v2.sqrt();
+        }
         if moved2 > 0.0 {
             // sleeping fluid that pressed on it must feel that it moved
             self.wake_resting_on(handle.index() as u32);
@@ -262,8 +269,10 @@ impl FluidWorld {
             .map(|c| self.fluid.kinematic_viscosity(c))
             .unwrap_or(0.0);
         let mut v2 = 0.0f32;
+        let mut speeds = vec![0.0f32; self.boundary.objects.len()];
         for (k, b) in self.boundary.objects.iter().enumerate() {
             let Some(b) = b else { continue };
+            let mut v2_object = 0.0f32;
             let samples = b.samples.points().iter().zip(b.samples.volumes());
             let samples = samples.zip(b.samples.depths());
             for (((p, v), &depth), n) in samples.zip(b.samples.normals()) {
@@ -272,7 +281,7 @@ impl FluidWorld {
                 row.set_pos(x);
                 // a static object may still have a surface velocity (a conveyor belt)
                 let vel = b.motion.velocity_at(x);
-                v2 = v2.max(vel.length_squared());
+                v2_object = v2_object.max(vel.length_squared());
                 row.set_vel(vel);
                 row.0[3] = rho0 * v;
                 row.0[7] = b.options.friction * nu;
@@ -282,6 +291,13 @@ impl FluidWorld {
                 let has_normal = n[0] != 0.0 || n[1] != 0.0 || n[2] != 0.0;
                 depths.push(if has_normal { depth } else { 0.0 });
                 owner.push(k as u32);
+            }
+            speeds[k] = v2_object.sqrt();
+            v2 = v2.max(v2_object);
+        }
+        for (b, &v) in self.boundary.objects.iter_mut().zip(&speeds) {
+            if let Some(b) = b {
+                b.speed = v;
             }
         }
         let mut order = Vec::new();

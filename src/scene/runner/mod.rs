@@ -116,11 +116,19 @@ pub struct FrameRecord {
     /// particles that stopped), J ([`crate::StepStats::sleep_energy_removed`]).
     #[serde(default)]
     pub sleep_energy_removed: f64,
+    /// Substeps of the frame whose fixed time step (`solver.fixed_dt`) was clamped to a
+    /// stability condition.
+    #[serde(default)]
+    pub fixed_dt_clamped: u64,
+    /// Particles removed during the frame because they left the domain
+    /// (`solver.domain_min` / `domain_max`, or the one derived from the scene).
+    #[serde(default)]
+    pub escaped: u64,
 }
 
 impl FrameRecord {
     /// The CSV header of `stats.csv`, which is also the field order.
-    pub const COLUMNS: [&'static str; 22] = [
+    pub const COLUMNS: [&'static str; 24] = [
         "time",
         "dt",
         "substeps",
@@ -143,6 +151,8 @@ impl FrameRecord {
         "emitted",
         "drained",
         "sleep_energy_removed",
+        "fixed_dt_clamped",
+        "escaped",
     ];
 
     /// The columns [`crate::io::plot_statistics`] draws.
@@ -467,6 +477,8 @@ impl SceneRunner {
                 line.forces_s += f.times.forces;
                 line.integrate_s += f.times.integrate;
                 line.sleep_energy_removed += f.sleep_energy_removed;
+                line.fixed_dt_clamped += f.fixed_dt_clamped as u64;
+                line.escaped += f.escaped;
                 if f.substeps == 0 {
                     break;
                 }

@@ -21,7 +21,15 @@ impl FluidWorld {
         if self.boundary.n_measured > 0 {
             self.store_boundary_forces();
         }
-        self.boundary.v_max = 0.0;
+        // the samples keep the velocities they were placed with until they are placed again:
+        // each object's last placement speed stays in the next substep's CFL condition
+        self.boundary.v_max = self
+            .boundary
+            .objects
+            .iter()
+            .flatten()
+            .map(|b| b.speed)
+            .fold(0.0, f32::max);
         self.last_dt = dt;
         self.time += dt as f64;
         self.steps += 1;

@@ -1,11 +1,12 @@
 //! One substep, stage by stage, in the order of the paper's Algorithm 2 (Nie, Chen & Xiang
 //! 2014; see docs/architecture.md): classify, neighbours, density, forces (pressure,
-//! viscosity, boundary, reactions), time step, integrate, solids, finish. Each stage is a
+//! viscosity, boundary, reactions), time step, integrate, solids, escape, finish. Each stage is a
 //! method of [`FluidWorld`] in its own module and is timed by [`stage`] into its own field of
 //! [`StageTimes`].
 
 mod classify;
 mod density;
+mod escape;
 mod finish;
 mod forces;
 mod integrate;
@@ -16,7 +17,7 @@ mod time_step;
 use super::FluidWorld;
 use crate::error::SphResult;
 use crate::math::Vector;
-use crate::stats::{StageTimes, StepStats};
+use crate::stats::{DtLimit, StageTimes, StepStats};
 use std::time::Instant;
 
 /// Runs `f`, adding its wall time to `slot`.
@@ -32,6 +33,8 @@ impl FluidWorld {
     pub(super) fn substep_inner(&mut self, max_dt: f32) -> SphResult<StepStats> {
         let mut t = StageTimes::default();
         let c_s = stage(&mut t.neighbors, || self.prepare());
+        self.check_fixed_dt(c_s)?;
+        self.check_speeds()?;
         let eqs = self.eqs(c_s);
         stage(&mut t.classify, || self.classify_stage(&eqs));
         let rebuilt = stage(&mut t.neighbors, || self.neighbour_stage());
@@ -42,6 +45,7 @@ impl FluidWorld {
         });
         let v_max = stage(&mut t.integrate, || self.integrate_stage(dt, a_max))?;
         let solids = stage(&mut t.solids, || self.solid_stage(dt))?;
+        let escaped = stage(&mut t.finish, || self.escape_stage())?;
         let counts = stage(&mut t.finish, || self.finish_stage(dt, v_max, &solids));
         let (stopped, m) = (self.active.stopped, self.particle_mass() as f64);
         Ok(StepStats {
@@ -56,6 +60,9 @@ impl FluidWorld {
             processed: counts.awake + counts.intermediate,
             solid_corrections: solids.moved,
             solid_unresolved: solids.unresolved,
+            fixed_dt_clamped: self.solver.fixed_dt.is_some()
+                && matches!(limit, DtLimit::Cfl | DtLimit::Force | DtLimit::Viscous),
+            escaped,
             stopped: stopped.count,
             sleep_energy_removed: stopped.half_v2 * m,
             sleep_momentum_removed: Vector::new(
