@@ -120,8 +120,8 @@ pub(crate) struct FluidParticles {
     pub flags: Vec<AtomicU8>,
     /// Sleeping-criteria data (allocated when sleeping is on).
     pub sleep: SleepData,
-    /// `index_of_id[id]` is the particle's current index, or [`NO_INDEX`].
-    pub index_of_id: Vec<u32>,
+    /// Each live id's current slot.
+    pub index_of_id: crate::id_map::IdMap,
 }
 
 impl FluidParticles {
@@ -154,12 +154,11 @@ impl FluidParticles {
 
     /// Appends an Awake particle with a new id; returns the id.
     pub fn push(&mut self, pos: Vector, vel: Vector, rest_density: f32) -> u32 {
-        let id = self.index_of_id.len() as u32;
         let mut row = Row::default();
         row.set_pos(pos);
         row.set_vel(vel);
         row.0[7] = 1.0 / rest_density;
-        self.index_of_id.push(self.rows.len() as u32);
+        let id = self.index_of_id.push(self.rows.len() as u32);
         self.push_slot(
             row,
             Vector::ZERO,
@@ -254,7 +253,7 @@ impl FluidParticles {
         }
         for k in start..start + n {
             if self.state[k] != DEAD {
-                self.index_of_id[self.id[k] as usize] = k as u32;
+                self.index_of_id.set(self.id[k], k as u32);
             }
         }
     }
@@ -309,7 +308,7 @@ impl FluidParticles {
                 + self.pressure.capacity()
                 + self.mean_dist.capacity()
                 + self.id.capacity()
-                + self.index_of_id.capacity()
+                + self.index_of_id.heap_bytes() / 4
                 + self.sleep.timer.capacity()
                 + self.sleep.p_ref.capacity()
                 + self.sleep.d_ref.capacity()

@@ -27,6 +27,7 @@ pub mod boundary;
 pub mod coupling;
 pub mod error;
 pub(crate) mod fluid;
+mod id_map;
 // The uniform grid is internal; it stays reachable (hidden from the docs, not a supported API)
 // because tests/neighbors.rs checks it against a brute-force search.
 #[doc(hidden)]

@@ -383,7 +383,18 @@ impl FluidWorld {
                 "must be finite",
             ));
         }
-        let first = self.particles.index_of_id.len() as u32;
+        if (positions.len() as u64) > self.particles.index_of_id.ids_left() {
+            return Err(SphError::invalid(
+                "positions",
+                format!(
+                    "{} particles would exceed the ids a world can issue: ids are u32 and never \
+                     reused, {} are left",
+                    positions.len(),
+                    self.particles.index_of_id.ids_left()
+                ),
+            ));
+        }
+        let first = self.particles.index_of_id.next_id() as u32;
         let rho0 = self.fluid.rest_density;
         self.particles.reserve_exact(positions.len());
         if self.sleep != SleepMode::Off {
@@ -553,7 +564,7 @@ impl FluidWorld {
             }
             let id = self.particles.id[i];
             self.particles.kill(i);
-            self.particles.index_of_id[id as usize] = NO_INDEX;
+            self.particles.index_of_id.remove(id);
             self.active.n_dead += 1;
         }
         self.wake_scratch = near;
@@ -564,7 +575,7 @@ impl FluidWorld {
 
     /// The particle with this id, if it exists.
     pub fn particle(&self, id: ParticleId) -> Option<ParticleData> {
-        let i = *self.particles.index_of_id.get(id.index() as usize)?;
+        let i = self.particles.index_of_id.get(id.index())?;
         (i != NO_INDEX).then(|| self.data_at(i as usize))
     }
 
@@ -636,9 +647,9 @@ impl FluidWorld {
     }
 
     fn index(&self, id: ParticleId) -> SphResult<usize> {
-        match self.particles.index_of_id.get(id.index() as usize) {
-            Some(&i) if i != NO_INDEX => Ok(i as usize),
-            _ => Err(SphError::UnknownParticle(id)),
+        match self.particles.index_of_id.get(id.index()) {
+            Some(i) => Ok(i as usize),
+            None => Err(SphError::UnknownParticle(id)),
         }
     }
 

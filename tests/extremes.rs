@@ -503,3 +503,79 @@ fn extreme_speed_of_sound() {
         last = r.mean_err;
     }
 }
+
+/// An emitter and a drain running for 10⁶ emissions keep the world's memory flat: ids grow
+/// without bound (they are `u32`, never reused; after 2³² − 1 of them `add_particles` refuses
+/// with an error naming `positions`), but the id map keeps only the window from the oldest live
+/// particle to the newest. Emission: 1000 particles a cycle in a layer above a pool, one
+/// substep, then the 1000 oldest removed, for 1000 cycles. Bound: the world's own arrays
+/// (`FluidWorld::heap_bytes`) after the last cycle at most 10 % above their size after the
+/// tenth (measured: equal). Before, the id map held one entry per id ever issued, 4 MB here.
+#[test]
+fn extreme_emitter_memory_flat() {
+    use sleepy_sph::ParticleId;
+    use std::collections::VecDeque;
+    let mut w = world(SolverParams::default(), SleepMode::Off);
+    let layer: Vec<Vector> = (0..1000)
+        .map(|k| {
+            let (i, j) = (k % 40, k / 40);
+            Vector::new(i as f32 * S, 0.0, j as f32 * S)
+        })
+        .collect();
+    let mut live: VecDeque<ParticleId> = VecDeque::new();
+    let mut after_ten = 0;
+    for cycle in 0..1000 {
+        let ids = w.add_particles(&layer, |_| Vector::ZERO).expect("emit");
+        live.extend(ids);
+        w.substep(1e-4).expect("step");
+        if live.len() > 2000 {
+            let old: Vec<ParticleId> = live.drain(..1000).collect();
+            w.remove_particles(&old).expect("drain");
+        }
+        if cycle == 9 {
+            after_ten = w.heap_bytes();
+        }
+    }
+    let last = w.heap_bytes();
+    let newest = *live.back().expect("live");
+    println!(
+        "after 10 cycles {after_ten} B, after 1000 ({} ids issued) {last} B, {} live",
+        newest.index() + 1,
+        w.num_particles()
+    );
+    assert_eq!(newest.index(), 999_999);
+    assert!(
+        last as f64 <= 1.1 * after_ten as f64,
+        "memory grew from {after_ten} B to {last} B over 10^6 emissions"
+    );
+    // the live particles are all found, the drained ones are not
+    assert!(live.iter().all(|&id| w.particle(id).is_some()));
+    assert!(w.particle(ParticleId::from_raw(0)).is_none());
+}
+
+/// After the last id is issued, `add_particles` refuses, naming `positions`, and adds nothing.
+/// The world is brought to the end of its ids through a snapshot whose id window starts just
+/// below `u32::MAX`.
+#[test]
+fn extreme_ids_exhausted() {
+    let mut w = world(SolverParams::default(), SleepMode::Off);
+    let snap = w.snapshot();
+    let mut json = serde_json::to_value(&snap).expect("snapshot serialises");
+    json["id_base"] = serde_json::json!(u32::MAX - 5);
+    let snap: sleepy_sph::world::FluidSnapshot =
+        serde_json::from_value(json).expect("snapshot reads");
+    w.restore(&snap).expect("restores");
+    let five: Vec<Vector> = (0..5)
+        .map(|k| Vector::new(k as f32 * S, 0.0, 0.0))
+        .collect();
+    let ids = w
+        .add_particles(&five, |_| Vector::ZERO)
+        .expect("the last five ids");
+    assert_eq!(ids.clone().last().unwrap().index(), u32::MAX - 1);
+    let e = w
+        .add_particles(&[Vector::new(0.0, 1.0, 0.0)], |_| Vector::ZERO)
+        .expect_err("no id left");
+    println!("{e}");
+    assert!(e.to_string().contains("positions"), "{e}");
+    assert_eq!(w.num_particles(), 5);
+}

@@ -144,11 +144,7 @@ impl FluidWorld {
         let measure = &b.measure;
         let n = b.resting.entries.len();
         b.resting.entries.retain(|e| {
-            let i = p
-                .index_of_id
-                .get(e.id as usize)
-                .copied()
-                .unwrap_or(NO_INDEX);
+            let i = p.index_of_id.get(e.id).unwrap_or(NO_INDEX);
             i != NO_INDEX
                 && p.state[i as usize] == ParticleState::Asleep as u8
                 && measure.get(e.obj as usize).copied().unwrap_or(false)
@@ -188,9 +184,7 @@ impl FluidWorld {
             .map(|e| e.id)
             .collect();
         for id in ids {
-            if let Some(&i) = self.particles.index_of_id.get(id as usize)
-                && i != NO_INDEX
-            {
+            if let Some(i) = self.particles.index_of_id.get(id) {
                 self.wake(i as usize);
             }
         }

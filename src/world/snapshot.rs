@@ -50,7 +50,11 @@ pub struct FluidSnapshot {
     sleep_p_ref: Vec<u32>,
     sleep_d_ref: Vec<u32>,
     sleep_d: Vec<u32>,
+    /// Slots of the ids `id_base..`, [`crate::fluid::NO_INDEX`] for removed particles.
     index_of_id: Vec<u32>,
+    /// The lowest id `index_of_id` starts at (0 in snapshots written before ids were windowed).
+    #[serde(default)]
+    id_base: u32,
     active: Vec<u32>,
     pending: Vec<u32>,
     /// Each boundary object's motion (pose, velocities, centre of mass, as bits) and whether
@@ -110,7 +114,8 @@ impl FluidWorld {
             sleep_p_ref: bits(&p.sleep.p_ref),
             sleep_d_ref: bits(&p.sleep.d_ref),
             sleep_d: bits(&p.sleep.d),
-            index_of_id: p.index_of_id.clone(),
+            index_of_id: p.index_of_id.parts().1.to_vec(),
+            id_base: p.index_of_id.parts().0,
             active: self.active.slots.clone(),
             pending: self.active.pending.clone(),
             resting: self.resting_entries(),
@@ -201,11 +206,14 @@ impl FluidWorld {
                 ));
             }
         }
-        let bad_index = s.id.iter().any(|&id| id as usize >= s.index_of_id.len())
-            || s.active.iter().any(|&i| i as usize >= n)
-            || s.index_of_id
+        let ids = crate::id_map::IdMap::from_parts(s.id_base, s.index_of_id.clone());
+        let bad_index = (s.id_base as u64 + s.index_of_id.len() as u64) > u32::MAX as u64
+            || s.id
                 .iter()
-                .any(|&i| i != crate::fluid::NO_INDEX && i as usize >= n)
+                .zip(&s.state)
+                .any(|(&id, &st)| st != crate::fluid::DEAD && !ids.in_window(id))
+            || s.active.iter().any(|&i| i as usize >= n)
+            || !ids.slots_below(n)
             || s.n_static > n;
         if bad_index {
             return Err(SphError::invalid(
@@ -232,7 +240,7 @@ impl FluidWorld {
             id: s.id.clone(),
             state: s.state.clone(),
             flags: (0..n).map(|_| AtomicU8::new(0)).collect(),
-            index_of_id: s.index_of_id.clone(),
+            index_of_id: ids,
             ..Default::default()
         };
         p.sleep.timer = floats(&s.sleep_timer);

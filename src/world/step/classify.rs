@@ -3,7 +3,7 @@
 //! that fell asleep are dropped once they are the majority, newcomers get their lists.
 
 use super::super::FluidWorld;
-use crate::fluid::{DEAD, NO_INDEX, ParticleState, flag};
+use crate::fluid::{DEAD, ParticleState, flag};
 use crate::params::SleepMode;
 use crate::solver::eqs::Eqs;
 use crate::solver::sleep;
@@ -127,10 +127,10 @@ impl FluidWorld {
         let p = &self.particles;
         let from = a.slots.len();
         for &id in &a.woken {
-            let Some(&i) = p.index_of_id.get(id as usize) else {
+            let Some(i) = p.index_of_id.get(id) else {
                 continue;
             };
-            if i == NO_INDEX || p.state[i as usize] == DEAD {
+            if p.state[i as usize] == DEAD {
                 continue;
             }
             let f = p.flags[i as usize].fetch_or(flag::WOKEN | flag::LISTED, Ordering::Relaxed);

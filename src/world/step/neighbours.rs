@@ -5,7 +5,7 @@
 //! set and the neighbour lists of part of it.
 
 use super::super::FluidWorld;
-use crate::fluid::{DEAD, NO_INDEX, ParticleState, flag};
+use crate::fluid::{DEAD, ParticleState, flag};
 use crate::params::{NegativePressure, RepulsionReference, SleepMode};
 use crate::solver::neighbors::FluidGrid;
 use crate::solver::sleep::{self, Counts};
@@ -148,7 +148,7 @@ impl FluidWorld {
                         self.particles.push_copy(i);
                         let new = self.particles.len() - 1;
                         let id = self.particles.id[i];
-                        self.particles.index_of_id[id as usize] = new as u32;
+                        self.particles.index_of_id.set(id, new as u32);
                         self.particles.kill(i);
                         self.active.n_dead += 1;
                     }
@@ -169,10 +169,9 @@ impl FluidWorld {
         // the active set, in slot order
         self.active.slots.clear();
         for &id in &next_ids {
-            let i = self.particles.index_of_id[id as usize];
-            if i == NO_INDEX {
+            let Some(i) = self.particles.index_of_id.get(id) else {
                 continue;
-            }
+            };
             let f = self.particles.flags[i as usize]
                 .fetch_or(flag::LISTED, std::sync::atomic::Ordering::Relaxed);
             if f & flag::LISTED == 0 {
