@@ -571,7 +571,7 @@ fn extreme_ids_exhausted() {
     let ids = w
         .add_particles(&five, |_| Vector::ZERO)
         .expect("the last five ids");
-    assert_eq!(ids.clone().last().unwrap().index(), u32::MAX - 1);
+    assert_eq!(ids.clone().next_back().unwrap().index(), u32::MAX - 1);
     let e = w
         .add_particles(&[Vector::new(0.0, 1.0, 0.0)], |_| Vector::ZERO)
         .expect_err("no id left");
