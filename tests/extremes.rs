@@ -579,3 +579,82 @@ fn extreme_ids_exhausted() {
     assert!(e.to_string().contains("positions"), "{e}");
     assert_eq!(w.num_particles(), 5);
 }
+
+/// Thresholds where the particles are do not make states flicker: in a pool settled with
+/// damping (15 × 10 × 15 particles), stepped for 2 s undamped, with the default adaptive
+/// thresholds and with paper mode's pressure threshold at mid-depth (P = 5 spacings of head in
+/// water 10 deep, so a whole layer sits at its threshold), a particle rarely changes state and
+/// changes back in the next step (a flip). Statistic and margins from the measured run (AMD
+/// EPYC, AVX2): flips per particle-step at most 1e-4 (measured 0 adaptive, 1.6e-5 paper), and
+/// no particle flipping in more than 1 % of the steps (measured worst 7 flips in about 4700
+/// steps, paper). The adaptive mode's band between `sleep_speed` and `wake_speed` and its
+/// timer are its hysteresis; paper mode has none, as printed, and the pressure noise of a
+/// settled pool is below one spacing of head.
+#[test]
+fn extreme_no_flicker() {
+    use sleepy_sph::{ParticleId, ParticleState};
+    use std::collections::HashMap;
+    let modes = [
+        ("adaptive", SleepMode::Adaptive(AdaptiveSleep::default())),
+        (
+            "paper, P at mid-depth",
+            SleepMode::Paper(PaperSleep {
+                pressure: 5.0,
+                ..PaperSleep::default()
+            }),
+        ),
+    ];
+    for (name, mode) in modes {
+        let mut w = FluidWorld::builder()
+            .spacing(S)
+            .sleep(mode)
+            .build()
+            .expect("valid parameters");
+        w.add_box_tank(
+            Vector::ZERO,
+            Vector::new(0.3, 0.4, 0.3),
+            BoundaryOptions::default(),
+        )
+        .expect("tank");
+        w.add_block(Vector::ZERO, Vector::new(0.3, 0.2, 0.3))
+            .expect("block");
+        let ids: Vec<ParticleId> = w.particles().map(|p| p.id).collect();
+        while w.time() < 0.5 {
+            w.substep(1.0).expect("step");
+            for &id in &ids {
+                let v = w.particle(id).expect("live").velocity;
+                w.set_velocity(id, v * 0.98).expect("live");
+            }
+        }
+        let mut last: HashMap<ParticleId, (ParticleState, ParticleState)> = HashMap::new();
+        let mut flips: HashMap<ParticleId, u32> = HashMap::new();
+        let (mut total, mut particle_steps, mut steps) = (0u64, 0u64, 0u32);
+        let t0 = w.time();
+        while w.time() < t0 + 2.0 {
+            w.substep(1.0).expect("step");
+            steps += 1;
+            for p in w.particles() {
+                particle_steps += 1;
+                let e = last.entry(p.id).or_insert((p.state, p.state));
+                if p.state != e.1 && p.state == e.0 {
+                    total += 1;
+                    *flips.entry(p.id).or_default() += 1;
+                }
+                *e = (e.1, p.state);
+            }
+        }
+        let worst = flips.values().max().copied().unwrap_or(0);
+        let rate = total as f64 / particle_steps as f64;
+        println!(
+            "{name}: {total} flips in {particle_steps} particle-steps ({rate:.2e}), {} particles \
+             flipped, the worst {worst} times in {steps} steps; {:?}",
+            flips.len(),
+            w.state_counts()
+        );
+        assert!(rate <= 1e-4, "{name}: {rate:.2e} flips per particle-step");
+        assert!(
+            worst as f64 <= 0.01 * steps as f64,
+            "{name}: a particle flipped {worst} times in {steps} steps"
+        );
+    }
+}
