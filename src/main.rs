@@ -76,9 +76,13 @@ enum Command {
     /// Benchmark the solver and print the figures.
     Bench {
         /// Scene to benchmark (settled-bodies and harbor: the harbour of docs/sleeping.md, a
-        /// settled pool with 20 floating boxes coupled to Rapier).
-        #[arg(long, default_value = "dam-break", value_parser = ["dam-break", "settled-pool", "corner-dam-break", "settled-bodies", "harbor"])]
+        /// settled pool with 20 floating boxes coupled to Rapier; partly-active: a settled
+        /// pool of which the fraction --active is kept moving).
+        #[arg(long, default_value = "dam-break", value_parser = ["dam-break", "settled-pool", "corner-dam-break", "settled-bodies", "harbor", "partly-active"])]
         scene: String,
+        /// partly-active: fraction of the particles kept moving, in (0, 1) (default 0.25).
+        #[arg(long, allow_negative_numbers = true)]
+        active: Option<f64>,
         /// Sleeping strategy (harbor: of its sleeping run, adaptive when off is given; it
         /// always runs sleeping off too).
         #[arg(long, default_value = "off", value_parser = ["off", "paper", "adaptive"])]
@@ -100,13 +104,15 @@ enum Command {
         /// file.
         #[arg(long)]
         out: Option<std::path::PathBuf>,
-        /// Approximate fluid particles (default 50000; settled-bodies and harbor: 200000).
+        /// Approximate fluid particles (default 50000; settled-bodies, harbor and
+        /// partly-active: 200000).
         #[arg(long)]
         particles: Option<usize>,
         /// Timed steps.
         #[arg(long, default_value_t = 100)]
         steps: u32,
-        /// Simulated seconds before timing starts.
+        /// Simulated seconds before timing starts (partly-active: of the drive, after the
+        /// settle).
         #[arg(long, default_value_t = 0.2)]
         warmup: f32,
         /// Print one JSON object as the last line.
@@ -214,6 +220,7 @@ fn main() -> ExitCode {
         Command::Compare { a, b } => cli::bench::compare(&a, &b),
         Command::Bench {
             scene,
+            active,
             sleep,
             wake_speed,
             sleep_speed,
@@ -253,11 +260,13 @@ fn main() -> ExitCode {
                 _ => SleepMode::Off,
             };
             let particles = particles.unwrap_or(match scene.as_str() {
-                "settled-bodies" | "harbor" => cli::harbor::BASE_PARTICLES,
+                "settled-bodies" | "harbor" | "partly-active" => cli::harbor::BASE_PARTICLES,
                 _ => 50_000,
             });
             if let Err(e) = sleep.validate() {
                 Err(e.into())
+            } else if active.is_some() && scene != "partly-active" {
+                Err(format!("--active applies to --scene partly-active only, not {scene}").into())
             } else if scene == "harbor" {
                 cli::harbor::harbor(&cli::harbor::HarborOptions {
                     particles,
@@ -278,6 +287,7 @@ fn main() -> ExitCode {
                     particles,
                     steps,
                     warmup_s: warmup,
+                    active: active.unwrap_or(cli::partly::DEFAULT_ACTIVE),
                     solver,
                     sleep,
                     json,

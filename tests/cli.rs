@@ -785,3 +785,85 @@ fn cli_bench_harbor_scenes() {
     assert_eq!(last["woken_fraction"], 1.0, "{last}");
     assert_eq!(last["awake_bodies"], 21, "{last}");
 }
+
+/// The partly active pool at a tiny size (2,940 particles, a quarter stirred): the benchmark
+/// JSON with the stirred compartment's share and the measured active share; a bad `--active`,
+/// or `--active` for another scene, is refused naming it, and nothing is printed or written.
+#[test]
+fn cli_bench_partly_active() {
+    let tmp = tempfile::tempdir().unwrap();
+    let args = ["bench", "--scene", "partly-active", "--particles", "3000"];
+    let o = run(
+        &[
+            &args[..],
+            &[
+                "--active",
+                "0.25",
+                "--steps",
+                "5",
+                "--warmup",
+                "0.05",
+                "--sleep",
+                "adaptive",
+                "--threads",
+                "1",
+                "--json",
+            ],
+        ]
+        .concat(),
+        tmp.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    let r: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
+    assert_eq!(r["scene"], "partly-active", "{out}");
+    assert_eq!(r["steps"], 5, "{out}");
+    assert_eq!(r["threads"], 1, "{out}");
+    assert_eq!(r["active_requested"], 0.25, "{out}");
+    let f = |k: &str| r[k].as_f64().unwrap_or_else(|| panic!("{k}: {out}"));
+    let share = f("compartment_share");
+    assert!((share - 0.25).abs() <= 0.05, "{out}");
+    let n = f("particles");
+    assert!((f("stirred_particles") - share * n).abs() < 0.5, "{out}");
+    // the stirred compartment is awake throughout, the rest asleep (settled: no contact)
+    let a = f("processed_share");
+    assert!(a >= share - 1e-9 && a <= 1.0, "{out}");
+    assert!(
+        (f("awake_share") + f("intermediate_share") - a).abs() < 1e-9,
+        "{out}"
+    );
+    assert!((f("processed_mean") / n - a).abs() < 1e-9, "{out}");
+    assert!(f("step_time_s") > 0.0, "{out}");
+    assert!(
+        r["stage_times_per_step_s"]["forces"].as_f64().unwrap() > 0.0,
+        "{out}"
+    );
+    assert!(f("settle_s") > 0.3, "{out}");
+    // the floor layer of the settled pool: about the hydrostatic head of 14 spacings or more
+    let floor = r["settled_pressure"]["layers"][0]["interior_mean"].as_f64();
+    assert!(floor.is_some_and(|p| p > 10.0), "{out}");
+
+    for bad in ["1.5", "-1", "nan", "0", "1"] {
+        let o = run(
+            &[&args[..], &["--active", bad, "--json"]].concat(),
+            tmp.path(),
+        );
+        assert_user_error(&o, &["--active", "between 0 and 1"]);
+        assert!(stdout(&o).is_empty(), "{bad}: {}", stdout(&o));
+    }
+    let o = run(
+        &[
+            "bench",
+            "--scene",
+            "settled-pool",
+            "--active",
+            "0.5",
+            "--particles",
+            "100",
+        ],
+        tmp.path(),
+    );
+    assert_user_error(&o, &["--active", "partly-active"]);
+    assert!(stdout(&o).is_empty());
+    assert!(entries(tmp.path()).is_empty(), "{:?}", entries(tmp.path()));
+}

@@ -1,10 +1,12 @@
 //! `sleepy-sph bench` and `sleepy-sph compare`: the solver benchmark on its own scenes (a dam
 //! break and a settled pool, defined here), the corner dam break run ([`super::corner`]), the
-//! harbour's settled world ([`super::harbor`]), and the memory reading from `/proc` they report.
+//! harbour's settled world ([`super::harbor`]), the partly active pool ([`super::partly`]), and
+//! the memory reading from `/proc` they report.
 
 use super::CliResult;
 use super::corner::{self, CornerResult, sleep_name};
 use super::harbor;
+use super::partly;
 use serde::Serialize;
 use sleepy_sph::math::Vector;
 use sleepy_sph::params::{SleepMode, SolverParams, SpeedOfSound};
@@ -134,21 +136,25 @@ pub(crate) struct BenchResult {
     pub(crate) step_time_s: f64,
     /// Mean particles processed (Awake + Intermediate) per timed step.
     pub(crate) processed_mean: f64,
-    /// Simulated seconds of the untimed settle phase (settled-pool and settled-bodies only).
+    /// Simulated seconds of the untimed settle phase (settled-pool, settled-bodies and
+    /// partly-active only).
     pub(crate) settle_s: f64,
 }
 
 /// Options of a benchmark run.
 #[derive(Debug, Clone)]
 pub struct BenchOptions {
-    /// Scene name (`dam-break` or `settled-pool`).
+    /// Scene name (`dam-break`, `settled-pool`, `settled-bodies` or `partly-active`).
     pub scene: String,
     /// Approximate fluid particles.
     pub particles: usize,
     /// Timed steps.
     pub steps: u32,
-    /// Simulated time before timing starts, s.
+    /// Simulated time before timing starts, s (dam-break: of the dam break; partly-active: of
+    /// the drive, after the settle).
     pub warmup_s: f32,
+    /// partly-active: the stirred fraction of the particles (`--active`).
+    pub active: f64,
     /// Solver parameters (skin, CFL factor, ...).
     pub solver: SolverParams,
     /// Sleeping mode.
@@ -288,10 +294,10 @@ impl BenchResult {
     }
 }
 
-/// The untimed settle phase of `settled-pool`: velocities damped (×0.98 per substep) for
-/// 0.3 s, then undamped steps until every particle sleeps (sleeping modes, at most 4 s) or for
-/// 0.3 s (sleeping off). Returns the simulated time it took.
-fn settle(world: &mut FluidWorld, sleeping: bool) -> SphResult<f64> {
+/// The untimed settle phase of `settled-pool` and `partly-active`: velocities damped (×0.98
+/// per substep) for 0.3 s, then undamped steps until every particle sleeps (sleeping modes, at
+/// most 4 s) or for 0.3 s (sleeping off). Returns the simulated time it took.
+pub(crate) fn settle(world: &mut FluidWorld, sleeping: bool) -> SphResult<f64> {
     let ids: Vec<ParticleId> = world.particles().map(|p| p.id).collect();
     while world.time() < 0.3 {
         world.substep(1.0)?;
@@ -310,8 +316,9 @@ fn settle(world: &mut FluidWorld, sleeping: bool) -> SphResult<f64> {
     Ok(world.time())
 }
 
-/// `sleepy-sph bench --scene dam-break|settled-pool|settled-bodies`: prints the figures of [`BenchResult`],
-/// one per line or (with `--json`) as one JSON object.
+/// `sleepy-sph bench --scene dam-break|settled-pool|settled-bodies|partly-active`: prints the
+/// figures of [`BenchResult`] (or of the scene's own result, which contains them), one per
+/// line or (with `--json`) as one JSON object.
 pub fn bench(opts: &BenchOptions) -> CliResult {
     opts.solver.validate()?;
     if opts.particles == 0 {
@@ -322,6 +329,8 @@ pub fn bench(opts: &BenchOptions) -> CliResult {
     }
     let s = if opts.scene == "settled-bodies" {
         serde_json::to_string(&harbor::settled_bodies(opts)?)?
+    } else if opts.scene == "partly-active" {
+        serde_json::to_string(&partly::run(opts)?)?
     } else {
         serde_json::to_string(&run(opts)?)?
     };

@@ -7,6 +7,7 @@
 pub mod bench;
 pub mod corner;
 pub mod harbor;
+pub mod partly;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use sleepy_sph::io;
