@@ -22,8 +22,10 @@ use std::time::{Duration, Instant};
 
 /// Particle spacing, m (the harbour's at its base count; the geometry is drawn in spacings).
 const SPACING: f32 = 0.02;
-/// Water depth in spacings: shallower than the 20 spacings of head at which paper mode's
-/// absolute pressure threshold (`PaperSleep::pressure`) keeps the bottom awake.
+/// Water depth in spacings: shallower than the 20 spacings of hydrostatic head at paper mode's
+/// absolute pressure threshold (`PaperSleep::pressure`). The over-pressured floor layer and
+/// wall rings of a pool at equilibrium reach it from 12 to 16 spacings deep (docs/sleeping.md);
+/// paper mode's own settle leaves the pool below it.
 const DEPTH: usize = 14;
 /// Height of the tank walls above the water, spacings.
 const FREEBOARD: f32 = 10.0;
