@@ -39,8 +39,8 @@ impl Row {
 /// still names it gets exactly nothing from it.
 pub(crate) const DEAD_ROW: Row = Row([1.0e18, 1.0e18, 1.0e18, 0.0, 0.0, 0.0, 0.0, 0.0]);
 
-/// Marks an id whose particle was removed.
-pub(crate) const NO_INDEX: u32 = u32::MAX;
+/// Marks an id whose particle was removed (the id map's own marker).
+pub(crate) use crate::id_map::NO_INDEX;
 
 /// State of a particle in the sleeping strategy (paper §4.1, Fig. 2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]

@@ -3,7 +3,8 @@
 //! running for ever (ids growing without bound, the oldest particles removed first) keep its
 //! memory flat instead of one entry per id ever issued.
 
-use crate::fluid::NO_INDEX;
+/// The slot of a removed particle (and of no particle).
+pub(crate) const NO_INDEX: u32 = u32::MAX;
 
 /// Ids `base..base + slots.len()` and their slots ([`NO_INDEX`] for a removed particle).
 #[derive(Debug, Clone, Default)]

@@ -258,7 +258,7 @@ fn module_dependencies_point_one_way() {
         }
     }
     let low = [
-        "boundary", "kernel", "grid", "math", "fluid", "params", "error", "stats",
+        "boundary", "kernel", "grid", "math", "fluid", "id_map", "params", "error", "stats",
     ];
     let high = [
         "solver", "world", "coupling", "scene", "io", "probes", "bench", "scenes",

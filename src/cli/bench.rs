@@ -384,6 +384,10 @@ pub fn corner(
         "density_error_max": r.density_error_max,
         "awake_fraction_mean": r.awake_fraction.iter().map(|a| a.1).sum::<f64>() / r.awake_fraction.len().max(1) as f64,
         "active_fraction_mean": r.awake_fraction.iter().map(|a| a.2).sum::<f64>() / r.awake_fraction.len().max(1) as f64,
+        "sleep_energy_removed_J": r.sleep_energy_removed,
+        "sleep_energy_removed_J_per_s": r.sleep_energy_removed_per_s,
+        "sleep_momentum_removed_per_s": r.sleep_momentum_removed_per_s,
+        "initial_potential_energy_J": r.initial_potential_energy,
     });
     println!("{summary}");
     Ok(())

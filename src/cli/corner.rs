@@ -7,6 +7,7 @@
 //! one `compare` reads.
 
 use serde::{Deserialize, Serialize};
+use sleepy_sph::math::Vector;
 use sleepy_sph::scene::Scene;
 use sleepy_sph::{FluidWorld, SleepMode, SolverParams, SphResult};
 use std::time::Instant;
@@ -48,6 +49,21 @@ pub struct CornerResult {
     /// Free-surface height maps (50 × 50 columns over the tank floor, heights in spacings) at
     /// the checkpoint times.
     pub height_maps: Vec<(f64, Vec<f32>)>,
+    /// Kinetic energy the sleeping strategy removed over the run (the velocities of the
+    /// particles that stopped), J.
+    #[serde(default)]
+    pub sleep_energy_removed: f64,
+    /// The same per simulated second, J/s.
+    #[serde(default)]
+    pub sleep_energy_removed_per_s: f64,
+    /// Magnitude of the summed momentum the sleeping strategy removed, per simulated second,
+    /// kg m/s².
+    #[serde(default)]
+    pub sleep_momentum_removed_per_s: f64,
+    /// The fluid's initial potential energy above the tank floor, J (the scale of the energy
+    /// removed).
+    #[serde(default)]
+    pub initial_potential_energy: f64,
 }
 
 /// The corner dam break of the shipped scene with the run's overrides: about `particles`
@@ -102,7 +118,18 @@ fn record_corner(
         density_error_mean: 0.0,
         density_error_max: 0.0,
         height_maps: Vec::new(),
+        sleep_energy_removed: 0.0,
+        sleep_energy_removed_per_s: 0.0,
+        sleep_momentum_removed_per_s: 0.0,
+        initial_potential_energy: {
+            let (m, g) = (
+                world.particle_mass() as f64,
+                world.gravity().length() as f64,
+            );
+            world.particles().map(|p| m * g * p.position.y as f64).sum()
+        },
     };
+    let mut momentum = Vector::ZERO;
     let start = Instant::now();
     let mut frames = 0u32;
     let mut k = 1u32;
@@ -111,6 +138,8 @@ fn record_corner(
         while world.time() < target - 1e-7 {
             let r = world.step_frame((target - world.time()) as f32)?;
             out.steps += r.substeps as u64;
+            out.sleep_energy_removed += r.sleep_energy_removed;
+            momentum += r.sleep_momentum_removed;
         }
         let n = world.num_particles() as f64;
         let counts = world.state_counts();
@@ -137,6 +166,9 @@ fn record_corner(
     out.wall_s = start.elapsed().as_secs_f64();
     out.simulated_s = world.time();
     out.density_error_mean /= frames.max(1) as f64;
+    let t = out.simulated_s.max(1e-9);
+    out.sleep_energy_removed_per_s = out.sleep_energy_removed / t;
+    out.sleep_momentum_removed_per_s = momentum.length() as f64 / t;
     Ok(out)
 }
 
