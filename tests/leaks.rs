@@ -83,6 +83,42 @@ impl Intrusions {
 /// against the tank, so any particle there came through it).
 #[test]
 fn leak_thin_wall() {
+    let o = thin_wall(1.0);
+    // the solid pass is a safety net, not the wall: it put back 8 particles (AVX2 path) and 5
+    // (scalar path) in this run; twice the larger is the bound
+    assert!(
+        o.corrections <= 16,
+        "the solid pass put back {} particles (measured 5-8): the samples stop less",
+        o.corrections
+    );
+}
+
+/// The same dam break against walls half and a tenth of a spacing thick (issue 16, thin walls):
+/// the same checks as `leak_thin_wall` (no particle beyond the wall, none inside a collider,
+/// none left inside a solid) and the same bound on the solid pass's count.
+#[test]
+fn extreme_thin_wall_half_spacing() {
+    for thickness in [0.5, 0.1] {
+        let o = thin_wall(thickness);
+        // measured 8 at both thicknesses (AVX2; 5 scalar), as at one spacing: a cuboid this thin is
+        // sampled as one layer in its mid-plane whatever its thickness; the bound is that of
+        // `leak_thin_wall`
+        assert!(
+            o.corrections <= 16,
+            "{thickness} spacing: the solid pass put back {} particles",
+            o.corrections
+        );
+    }
+}
+
+/// What a thin-wall run measured.
+struct ThinWall {
+    corrections: u64,
+}
+
+/// The dam break of `leak_thin_wall` against a wall `thickness` spacings thick; asserts the
+/// leak checks and returns the solid pass's count.
+fn thin_wall(thickness: f32) -> ThinWall {
     let s = 0.02;
     let depth = 5.0 * s;
     let (tank_lo, tank_hi) = (Vector::ZERO, Vector::new(0.8, 1.0, depth));
@@ -100,10 +136,11 @@ fn leak_thin_wall() {
     let mut physics = PhysicsWorld::default();
     cuboid_tank(&mut physics, tank_lo, tank_hi, 0.1);
     // one spacing thick, its ends buried in the z walls and its foot in the floor
+    let half = 0.5 * thickness * s;
     let wall = fixed_box(
         &mut physics,
-        Vector::new(wall_x - 0.5 * s, -0.05, -0.05),
-        Vector::new(wall_x + 0.5 * s, tank_hi.y, depth + 0.05),
+        Vector::new(wall_x - half, -0.05, -0.05),
+        Vector::new(wall_x + half, tank_hi.y, depth + 0.05),
     );
     let mut coupling = RapierCoupling::new(CouplingMode::PerFrame);
     let frame = 0.01;
@@ -124,7 +161,7 @@ fn leak_thin_wall() {
         intrusions.check(f, &fluid, &physics);
         let through = fluid
             .particles()
-            .filter(|p| p.position.x > wall_x + 0.5 * s)
+            .filter(|p| p.position.x > wall_x + half)
             .count();
         worst_through = worst_through.max(through);
         max_x = fluid
@@ -134,29 +171,23 @@ fn leak_thin_wall() {
     }
     // the water must actually have hit the wall: its front came within a spacing of the face
     println!(
-        "leak_thin_wall: {} particles, {} boundary samples, {substeps} substeps, solid pass: {corrections} corrections, {unresolved} unresolved, {:.1} s; front reached x = {max_x:.4} (wall face at {:.4}); most beyond the wall {worst_through}; wall is collider {}; inside colliders (collider: (most at one check, deepest (depth/spacing, rho/rho0, speed, position))): {:?}, first (frame, position): {:?}",
+        "thin wall ({thickness} spacing): {} particles, {} boundary samples, {substeps} substeps, solid pass: {corrections} corrections, {unresolved} unresolved, {:.1} s; front reached x = {max_x:.4} (wall face at {:.4}); most beyond the wall {worst_through}; wall is collider {}; inside colliders (collider: (most at one check, deepest (depth/spacing, rho/rho0, speed, position))): {:?}, first (frame, position): {:?}",
         fluid.num_particles(),
         fluid.num_boundary_particles(),
         started.elapsed().as_secs_f64(),
-        wall_x - 0.5 * s,
+        wall_x - half,
         wall.into_raw_parts().0,
         intrusions.per_collider,
         intrusions.first,
     );
     assert!(
-        max_x > wall_x - 1.5 * s,
+        max_x > wall_x - half - s,
         "the water never reached the wall (front at {max_x})"
     );
     assert_eq!(worst_through, 0, "particles got through the wall");
-    // the solid pass is a safety net, not the wall: it put back 8 particles (AVX2 path) and 5
-    // (scalar path) in this run; twice the larger is the bound
     assert_eq!(
         unresolved, 0,
         "particles left inside a solid by the solid pass"
-    );
-    assert!(
-        corrections <= 16,
-        "the solid pass put back {corrections} particles (measured 5-8): the samples stop less"
     );
     assert_eq!(
         intrusions.most_in(wall.into_raw_parts().0),
@@ -164,6 +195,7 @@ fn leak_thin_wall() {
         "particles inside the thin wall"
     );
     assert_eq!(intrusions.most(), 0, "particles inside a collider");
+    ThinWall { corrections }
 }
 
 /// Whether the straight segment from `a` to `b` (particle positions relative to the ball's
