@@ -391,9 +391,14 @@ fn extreme_scene_domain() {
     let built = s.build().expect("builds");
     let d = built.fluid.solver_params().domain.expect("derived domain");
     println!("derived domain {d:?}");
-    // the tank and its colliders, grown by half the largest extent (the colliders' box)
+    // the tank and its colliders, grown by half the largest extent (the colliders' box), and
+    // upwards (against gravity) by two extents more
     assert!(d.min.cmple(Vector::new(-0.5, -0.5, -0.5)).all(), "{d:?}");
-    assert!(d.max.cmpge(Vector::new(1.5, 1.5, 1.0)).all(), "{d:?}");
+    assert!(d.max.cmpge(Vector::new(1.5, 3.5, 1.0)).all(), "{d:?}");
+    assert!(
+        d.min.y > -1.5,
+        "{d:?}: only upwards the box reaches further"
+    );
     let text = format!("{base}[solver]\ndomain_min = [-1, -1, -1]\n");
     let e = Scene::parse(&text, "inline.toml").expect_err("one corner");
     assert!(e.to_string().contains("solver.domain_max"), "{e}");

@@ -251,9 +251,10 @@ impl Scene {
 impl Scene {
     /// The domain of a scene that sets none (`solver.domain_min` / `domain_max`): the box of
     /// its tanks, blocks, colliders (as placed at t = 0) and emitters, grown on every side by
-    /// half its largest extent and at least [`DOMAIN_MARGIN_SPACINGS`] spacings, so that a
-    /// splash may fly well above and beside the tank but a particle that falls out of it is
-    /// removed (and counted) rather than falling forever.
+    /// half its largest extent and at least [`DOMAIN_MARGIN_SPACINGS`] spacings, and against
+    /// gravity by [`DOMAIN_UP_EXTENTS`] extents more, so that a splash may fly well above and
+    /// beside the tank but a particle that falls out of it is removed (and counted) rather
+    /// than falling forever.
     pub fn derived_domain(&self, physics: &PhysicsWorld) -> Domain {
         let mut lo = Vector::splat(f32::INFINITY);
         let mut hi = Vector::splat(f32::NEG_INFINITY);
@@ -282,9 +283,23 @@ impl Scene {
         }
         let extent = (hi - lo).max_element();
         let margin = (0.5 * extent).max(DOMAIN_MARGIN_SPACINGS * self.fluid.spacing);
-        Domain::new(lo - Vector::splat(margin), hi + Vector::splat(margin))
+        let (mut lo, mut hi) = (lo - Vector::splat(margin), hi + Vector::splat(margin));
+        // a splash thrown up comes back down: against gravity the box reaches further (in the
+        // default dam break the run-up at the far wall jets a metre above its 0.8-m tank)
+        let up = DOMAIN_UP_EXTENTS * extent;
+        for k in 0..3 {
+            if self.gravity[k] < 0.0 {
+                hi[k] += up;
+            } else if self.gravity[k] > 0.0 {
+                lo[k] -= up;
+            }
+        }
+        Domain::new(lo, hi)
     }
 }
+
+/// How much further a derived domain reaches against gravity, in the scene's largest extents.
+pub const DOMAIN_UP_EXTENTS: f32 = 2.0;
 
 /// Least margin of a derived domain ([`Scene::derived_domain`]), in spacings.
 pub const DOMAIN_MARGIN_SPACINGS: f32 = 20.0;
