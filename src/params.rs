@@ -1,7 +1,7 @@
 //! Fluid and solver parameters, validated when a world is built.
 
 use crate::error::{SphError, SphResult};
-use crate::math::Vector;
+use crate::math::{DVec3, Vector};
 use serde::{Deserialize, Serialize};
 
 /// How the stiffness of the Tait equation is chosen.
@@ -231,6 +231,18 @@ pub struct SolverParams {
     /// the time step and the grid's box. Scene files get one derived from the scene
     /// (`scenes/README.md`).
     pub domain: Option<Domain>,
+    /// Where the fluid's own coordinates start, in the world frame (`f64`; zero by default).
+    ///
+    /// Every position the fluid stores or takes ([`crate::FluidWorld::add_block`],
+    /// [`crate::FluidWorld::particles`], boundaries, walls, the domain) is relative to this
+    /// point, so that a fluid far from the world's zero keeps the precision it has at zero: in
+    /// `f32` a coordinate near 10 km is rounded to about 1 mm, coarser than a slow particle
+    /// moves in a substep. The Rapier coupling converts Rapier's world poses to these local
+    /// coordinates (and back) at its boundary; [`crate::FluidWorld::to_world`] and
+    /// [`crate::FluidWorld::to_local`] convert other positions. Set it near the fluid (e.g.
+    /// the tank's corner), once, when the world is built (docs/stability.md, "Far from the
+    /// origin").
+    pub origin: DVec3,
 }
 
 /// An axis-aligned box particles must stay in ([`SolverParams::domain`]).
@@ -292,6 +304,7 @@ impl Default for SolverParams {
             simd: SimdMode::Auto,
             periodic: Periodic::default(),
             domain: None,
+            origin: DVec3::ZERO,
         }
     }
 }
@@ -367,6 +380,12 @@ impl SolverParams {
         }
         if let Some(d) = &self.domain {
             d.validate("solver.domain")?;
+        }
+        if !self.origin.is_finite() {
+            return Err(SphError::invalid(
+                "solver.origin",
+                format!("must be finite, got {:?}", self.origin),
+            ));
         }
         if self.max_substeps_per_frame == 0 {
             return Err(SphError::invalid(

@@ -5,7 +5,7 @@ use crate::fluid::{DEAD, ParticleState};
 use crate::fluid::{FluidParticles, NO_INDEX, Row};
 use crate::grid::UniformGrid;
 use crate::kernel::CubicSpline;
-use crate::math::{Pose, Vector};
+use crate::math::{DVec3, Pose, Vector};
 use crate::params::SleepMode;
 use crate::params::{Domain, FluidParams, NegativePressure, SolverParams, SpeedOfSound};
 use crate::solver::eqs::Eqs;
@@ -121,6 +121,15 @@ impl FluidWorldBuilder {
         self
     }
 
+    /// Puts the fluid's local coordinates at `origin` in the world frame
+    /// ([`SolverParams::origin`]): every position the world takes or gives is relative to it,
+    /// and the Rapier coupling converts Rapier's world poses. Checked by
+    /// [`FluidWorldBuilder::build`] (finite, naming `solver.origin`).
+    pub fn origin(mut self, origin: DVec3) -> Self {
+        self.solver.origin = origin;
+        self
+    }
+
     /// Sets gravity in m/s².
     pub fn gravity(mut self, g: Vector) -> Self {
         self.gravity = g;
@@ -225,6 +234,35 @@ impl FluidWorld {
     /// A builder with default parameters.
     pub fn builder() -> FluidWorldBuilder {
         FluidWorldBuilder::new()
+    }
+
+    /// Where the fluid's local coordinates start in the world frame ([`SolverParams::origin`]).
+    pub fn origin(&self) -> DVec3 {
+        self.solver.origin
+    }
+
+    /// The local coordinates of the world-frame point `world` (see [`SolverParams::origin`]):
+    /// `world - origin`, rounded once to `f32`.
+    pub fn to_local(&self, world: DVec3) -> Vector {
+        (world - self.solver.origin).as_vec3()
+    }
+
+    /// The world-frame point of the local position `local`: `origin + local`, in `f64`.
+    pub fn to_world(&self, local: Vector) -> DVec3 {
+        self.solver.origin + local.as_dvec3()
+    }
+
+    /// A world-frame `f32` point (as Rapier gives them) in local coordinates. The difference is
+    /// taken in `f64`, so a point near the origin keeps every bit Rapier has (with a zero origin
+    /// the point itself).
+    pub fn point_to_local(&self, world: Vector) -> Vector {
+        self.to_local(world.as_dvec3())
+    }
+
+    /// A world-frame pose (as Rapier gives them) in local coordinates: its translation through
+    /// [`FluidWorld::point_to_local`], its rotation unchanged.
+    pub fn pose_to_local(&self, world: &Pose) -> Pose {
+        Pose::from_parts(self.point_to_local(world.translation), world.rotation)
     }
 
     /// Fluid parameters.

@@ -18,9 +18,10 @@ pub const DISPLACE_GAP: f32 = 0.25;
 /// returns how many.
 pub(super) fn displace_fluid(fluid: &mut FluidWorld, collider: &Collider) -> SphResult<usize> {
     let gap = DISPLACE_GAP * fluid.fluid_params().spacing;
-    let aabb = collider.compute_aabb().loosened(gap);
     let shape = collider.shape();
-    let pose = collider.position();
+    // the collider in the fluid's local coordinates (`SolverParams::origin`)
+    let pose = &fluid.pose_to_local(collider.position());
+    let aabb = shape.compute_aabb(pose).loosened(gap);
     let ids: Vec<ParticleId> = fluid
         .particles()
         .filter(|p| {

@@ -494,7 +494,7 @@ impl RapierCoupling {
         frame_dt: f32,
     ) -> SphResult<(FrameReport, u32)> {
         self.refresh_watch(bodies, colliders, gravity);
-        let starts = self.frame_starts(bodies, colliders);
+        let starts = self.frame_starts(fluid, bodies, colliders);
         self.impulses.clear();
         let mut report = FrameReport::empty();
         let cap = fluid.solver_params().max_substeps_per_frame;
@@ -527,7 +527,7 @@ impl RapierCoupling {
         let cap = fluid.solver_params().max_substeps_per_frame;
         substeps_over(frame_dt, cap, &mut report, |t| {
             self.refresh_watch(sets.bodies, sets.colliders, sets.gravity);
-            let starts = self.frame_starts(sets.bodies, sets.colliders);
+            let starts = self.frame_starts(fluid, sets.bodies, sets.colliders);
             self.impulses.clear();
             let s = self.coupled_substep(fluid, &starts, 0.0, (frame_dt as f64 - t) as f32)?;
             self.forces = self

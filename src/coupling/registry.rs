@@ -76,7 +76,12 @@ impl RapierCoupling {
                 continue;
             }
             if region.is_none() {
-                region = Some(self.options.region.or_else(|| fluid_region(fluid)));
+                region = Some(
+                    self.options
+                        .region
+                        .map(|(lo, hi)| (fluid.point_to_local(lo), fluid.point_to_local(hi)))
+                        .or_else(|| fluid_region(fluid)),
+                );
             }
             let entry = self.register(fluid, bodies, h, c, region.unwrap())?;
             if self.options.displace_fluid && fluid.boundary_has_solid(entry.boundary)? {
@@ -107,6 +112,8 @@ impl RapierCoupling {
         region: Option<(Vector, Vector)>,
     ) -> SphResult<CoupledCollider> {
         let spacing = fluid.fluid_params().spacing;
+        // Rapier's world pose in the fluid's local coordinates (`SolverParams::origin`)
+        let pose = fluid.pose_to_local(c.position());
         let body = c.parent().and_then(|b| bodies.get(b).map(|rb| (b, rb)));
         let fixed = body.is_none_or(|(_, rb)| rb.is_fixed());
         if fixed
@@ -114,14 +121,11 @@ impl RapierCoupling {
             && let TypedShape::Cuboid(cuboid) = c.shape().as_typed_shape()
         {
             let wall = fluid.add_wall(Wall::Cuboid {
-                pose: *c.position(),
+                pose,
                 half_extents: cuboid.half_extents,
             })?;
-            let boundary = fluid.add_boundary(
-                BoundarySamples::default(),
-                *c.position(),
-                BoundaryOptions::default(),
-            )?;
+            let boundary =
+                fluid.add_boundary(BoundarySamples::default(), pose, BoundaryOptions::default())?;
             return Ok(CoupledCollider {
                 boundary,
                 body: body.map(|(b, _)| b),
@@ -138,7 +142,7 @@ impl RapierCoupling {
             TypedShape::TriMesh(_) | TypedShape::HeightField(_) | TypedShape::Compound(_)
         );
         if large && let Some((lo, hi)) = region {
-            opts.region = Some(local_box(c.position(), lo, hi));
+            opts.region = Some(local_box(&pose, lo, hi));
         }
         let points = sample_shape(c.shape(), &opts).map_err(|e| match e {
             SphError::InvalidParameter { field, reason } => SphError::InvalidParameter {
@@ -154,10 +158,12 @@ impl RapierCoupling {
             None => false,
         };
         let motion = BoundaryMotion {
-            pose: *c.position(),
+            pose,
             linvel: Vector::ZERO,
             angvel: Vector::ZERO,
-            center_of_mass: body.map_or(c.position().translation, |(_, rb)| rb.center_of_mass()),
+            center_of_mass: body.map_or(pose.translation, |(_, rb)| {
+                fluid.point_to_local(rb.center_of_mass())
+            }),
         };
         let boundary = fluid.add_boundary_with_motion(
             samples,
@@ -192,6 +198,7 @@ impl RapierCoupling {
     /// Rapier, or stands still where it was last placed, lets the fluid around it sleep.
     pub(super) fn frame_starts(
         &mut self,
+        fluid: &FluidWorld,
         bodies: &RigidBodySet,
         colliders: &ColliderSet,
     ) -> Vec<(Raw, FrameStart)> {
@@ -226,8 +233,8 @@ impl RapierCoupling {
                 *h,
                 FrameStart {
                     awake: !still,
-                    pose,
-                    com: rb.center_of_mass(),
+                    pose: fluid.pose_to_local(&pose),
+                    com: fluid.point_to_local(rb.center_of_mass()),
                     linvel,
                     angvel,
                 },

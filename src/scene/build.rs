@@ -90,6 +90,7 @@ impl Scene {
         }
 
         let mut tank_body = None;
+        let origin = fluid.origin().as_vec3();
         for (i, t) in self.file.tank.iter().enumerate() {
             let opts = BoundaryOptions {
                 friction: t.fluid_friction.unwrap_or(0.0),
@@ -103,8 +104,10 @@ impl Scene {
                 fluid.add_box_tank(lo, hi, opts)
             }
             .map_err(|e| lib(&format!("tank[{i}]"), e))?;
-            let body =
-                *tank_body.get_or_insert_with(|| physics.insert_body(RigidBodyBuilder::fixed()));
+            // the tank's colliders in scene (local) coordinates on a fixed body at the origin
+            let body = *tank_body.get_or_insert_with(|| {
+                physics.insert_body(RigidBodyBuilder::fixed().translation(origin))
+            });
             let w = (4.0 * s).max(0.05);
             for c in box_tank_colliders(lo, hi, w, closed) {
                 physics.insert_collider(c.friction(t.friction.unwrap_or(0.5)), Some(body));
@@ -134,8 +137,11 @@ impl Scene {
         let mut bodies = Vec::with_capacity(self.file.body.len());
         for (i, b) in self.file.body.iter().enumerate() {
             let kind = b.kind.unwrap_or(BodyKind::Dynamic);
+            // Rapier's world frame: the scene's position from the origin (`solver.origin`)
             let pose = Pose::new(
-                b.position.map(v3).unwrap_or(Vector::ZERO),
+                fluid
+                    .to_world(b.position.map(v3).unwrap_or(Vector::ZERO))
+                    .as_vec3(),
                 b.rotation.map(v3).unwrap_or(Vector::ZERO),
             );
             let motion = b.motion.clone();

@@ -748,6 +748,11 @@ fn resolve(file: SceneFile, origin: &str, src: &str) -> FResult<Scene> {
             _ => SimdMode::Auto,
         },
         periodic: d.periodic,
+        origin: match s.origin {
+            Some(o) if o.iter().all(|c| c.is_finite()) => crate::math::DVec3::from_array(o),
+            Some(o) => return Err(ferr("solver.origin", format!("must be finite, got {o:?}"))),
+            None => d.origin,
+        },
         // without both corners, derived from the scene when it is built (Scene::build)
         domain: match (s.domain_min, s.domain_max) {
             (Some(a), Some(b)) => Some(Domain::new(v3(a), v3(b))),

@@ -144,7 +144,9 @@ impl SceneProbes {
                 Source::Body(name) => match built.bodies.iter().find(|b| &b.name == name) {
                     Some(b) => {
                         let rb = &built.physics.bodies[b.handle];
-                        let (t, v) = (rb.translation(), rb.linvel());
+                        // in the scene's coordinates (relative to `solver.origin`)
+                        let t = built.fluid.point_to_local(rb.translation());
+                        let v = rb.linvel();
                         out.extend([t.x, t.y, t.z, v.x, v.y, v.z].map(|c| c as f64));
                     }
                     None => out.extend([f64::NAN; 6]),

@@ -157,6 +157,9 @@ pub struct SolverSection {
     pub neighbor_skin: Option<f32>,
     /// `auto` or `scalar`.
     pub simd: Option<SimdKind>,
+    /// World position of the scene's coordinates, m (`f64`): every position in the file is
+    /// relative to it.
+    pub origin: Option<[f64; 3]>,
 }
 
 /// Values of `solver.simd`.

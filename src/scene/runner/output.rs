@@ -258,7 +258,9 @@ impl RunFolder {
         }
         for b in &r.built.bodies {
             let rb = &r.built.physics.bodies[b.handle];
-            let (p, q, v, w) = (rb.translation(), rb.rotation(), rb.linvel(), rb.angvel());
+            // in the scene's coordinates (relative to `solver.origin`)
+            let p = r.built.fluid.point_to_local(rb.translation());
+            let (q, v, w) = (rb.rotation(), rb.linvel(), rb.angvel());
             self.body_rows.push(BodyRow {
                 time: line.time,
                 body: b.name.clone(),
