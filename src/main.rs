@@ -297,9 +297,15 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(2)
-        }
+        Err(e) => match e.downcast_ref::<cli::Interrupted>() {
+            Some(i) => {
+                eprintln!("{i}");
+                ExitCode::from(cli::INTERRUPTED_EXIT_CODE)
+            }
+            None => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
     }
 }

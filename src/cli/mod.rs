@@ -17,10 +17,51 @@ use sleepy_sph::scene::{FrameRecord, RunOutput, Scene, SceneRunner};
 use std::error::Error;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-/// Result of a subcommand; every error is one message for the user (exit code 2).
+/// Result of a subcommand; every error is one message for the user (exit code 2, or
+/// [`INTERRUPTED_EXIT_CODE`] for [`Interrupted`]).
 pub type CliResult = Result<(), Box<dyn Error>>;
+
+/// Exit code of a `run` or `resume` stopped by Ctrl-C (128 + SIGINT, as shells report it).
+pub const INTERRUPTED_EXIT_CODE: u8 = 130;
+
+/// `run` or `resume` stopped by Ctrl-C after finishing the frame being written; the message
+/// says what is in the folder and how to resume (exit code [`INTERRUPTED_EXIT_CODE`]).
+#[derive(Debug)]
+pub struct Interrupted(pub String);
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl Error for Interrupted {}
+
+/// Catches Ctrl-C (SIGINT) for the run loop: the first sets the returned flag, which the loop
+/// reads between frames (docs/stability.md, "Interrupted runs"); a second ends the process at
+/// once with [`INTERRUPTED_EXIT_CODE`] (every file is written atomically, src/io/atomic.rs, so
+/// none is left half-written). Where no handler can be set, Ctrl-C keeps its default.
+fn catch_ctrl_c() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    let set = ctrlc::set_handler(move || {
+        if f.swap(true, Ordering::SeqCst) {
+            eprintln!("\ninterrupted again: stopping now");
+            std::process::exit(INTERRUPTED_EXIT_CODE.into());
+        }
+        eprintln!(
+            "\ninterrupted: finishing the frame being written (Ctrl-C again to stop at once)"
+        );
+    });
+    if let Err(e) = set {
+        eprintln!("warning: Ctrl-C will stop the run at once, without a checkpoint: {e}");
+    }
+    flag
+}
 
 /// Options of `run` that override the scene.
 #[derive(Debug, Clone, Default)]
@@ -316,7 +357,13 @@ pub fn run(opts: &RunOptions) -> CliResult {
         scene.output.preview_color = c;
     }
     check_memory(&scene)?;
+    let interrupted = catch_ctrl_c();
     let runner = SceneRunner::new(scene)?;
+    if interrupted.load(Ordering::SeqCst) {
+        return Err(
+            Interrupted("interrupted before the run started: nothing was written".into()).into(),
+        );
+    }
 
     // the output folder: created (and tested for writing) before anything runs
     let mut runner = match (&opts.resume, &opts.out) {
@@ -395,6 +442,12 @@ pub fn run(opts: &RunOptions) -> CliResult {
     }
     let mut warned_clamp = false;
     while !runner.is_finished() {
+        if interrupted.load(Ordering::SeqCst) {
+            if let Some(b) = &bar {
+                b.abandon();
+            }
+            return Err(interrupted_run(&mut runner, &out)?.into());
+        }
         let line = runner.step_frame()?;
         total_steps += line.substeps as u64;
         if line.fixed_dt_clamped > 0 && !warned_clamp {
@@ -453,6 +506,27 @@ pub fn run(opts: &RunOptions) -> CliResult {
         }
     }
     Ok(())
+}
+
+/// Stops a run on Ctrl-C after its last complete frame: writes a checkpoint when the run takes
+/// them and says what the folder holds and how to go on.
+fn interrupted_run(runner: &mut SceneRunner, out: &Path) -> Result<Interrupted, Box<dyn Error>> {
+    let (k, frames) = (runner.frame(), runner.frames());
+    let head = format!(
+        "interrupted at frame {k} of {frames} (t = {:.4} s): frames 0 to {k} are complete in {}",
+        runner.fluid().time(),
+        out.display()
+    );
+    Ok(Interrupted(match runner.write_checkpoint()? {
+        Some(cp) => format!(
+            "{head}; checkpoint.json holds frame {cp}\nto continue the run: sleepy-sph resume {}",
+            out.display()
+        ),
+        None => format!(
+            "{head}; no checkpoint, so the run cannot be resumed\nto make a run resumable, \
+             run it with --checkpoint-every SECONDS"
+        ),
+    }))
 }
 
 /// `sleepy-sph plot DIR`.

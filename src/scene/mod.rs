@@ -294,7 +294,8 @@ impl Scene {
                 .span()
                 .map(|s| locate::line_of(text, s.start))
                 .or_else(|| locate::locate(&root, &path).map(|r| locate::line_of(text, r.start)));
-            at(line, path, inner.message().trim().to_string())
+            let (path, message) = date_time_error(path, inner.message().trim());
+            at(line, path, message)
         })?;
         resolve(file, origin, text).map_err(|fe| {
             let line = locate::locate(&root, &fe.path).map(|r| locate::line_of(text, r.start));
@@ -328,17 +329,15 @@ impl Scene {
 
     /// Particle and sample counts from the geometry.
     pub fn counts(&self) -> SceneCounts {
+        // in f64, saturating: a mutated scene may ask for more than u64 holds (the memory check
+        // of `sleepy-sph run` must then refuse it, not wrap round to a small estimate)
         let s = self.fluid.spacing as f64;
-        let n = |e: f32| ((e as f64 / s) + 1e-4).floor().max(0.0) as u64;
         let block_particles = self
             .file
             .block
             .iter()
-            .map(|b| {
-                let e = v3(b.max) - v3(b.min);
-                n(e.x) * n(e.y) * n(e.z)
-            })
-            .sum();
+            .map(|b| block_lattice(b, s) as u64)
+            .fold(0u64, u64::saturating_add);
         let emitted_particles = self
             .file
             .emitter
@@ -350,12 +349,10 @@ impl Scene {
                 let area = std::f64::consts::PI * (e.radius as f64).powi(2);
                 ((stop - start).max(0.0) * speed * area / s.powi(3)).ceil() as u64
             })
-            .sum();
+            .fold(0u64, u64::saturating_add);
         let mut area = 0.0f64;
         for t in &self.file.tank {
-            let e = v3(t.max) - v3(t.min);
-            let (x, y, z) = (e.x as f64, e.y as f64, e.z as f64);
-            area += 2.0 * (x * y + y * z) + x * z * if t.closed == Some(true) { 2.0 } else { 1.0 };
+            area += tank_area(t);
         }
         for b in &self.file.body {
             for c in &b.collider {
@@ -370,11 +367,14 @@ impl Scene {
     }
 
     /// Estimated peak bytes of the fluid world: [`BYTES_PER_FLUID_PARTICLE`] per fluid particle
-    /// (blocks and emitted) and [`BYTES_PER_BOUNDARY_SAMPLE`] per boundary sample.
+    /// (blocks and emitted) and [`BYTES_PER_BOUNDARY_SAMPLE`] per boundary sample (saturating
+    /// at `u64::MAX`).
     pub fn memory_estimate(&self) -> u64 {
         let c = self.counts();
-        (c.block_particles + c.emitted_particles) * BYTES_PER_FLUID_PARTICLE
-            + c.boundary_samples * BYTES_PER_BOUNDARY_SAMPLE
+        c.block_particles
+            .saturating_add(c.emitted_particles)
+            .saturating_mul(BYTES_PER_FLUID_PARTICLE)
+            .saturating_add(c.boundary_samples.saturating_mul(BYTES_PER_BOUNDARY_SAMPLE))
     }
 
     /// Height used by [`SpeedOfSound::Auto`]: from the lowest tank floor, block or body bottom
@@ -421,8 +421,96 @@ impl Scene {
     }
 }
 
+/// The `toml` crate hands a date-time to serde as a table with one private key, so a date-time
+/// where a table is expected reads "unknown field `$__toml_private_datetime`" at a path ending
+/// in that key: said here as the wrong type at the field the user wrote.
+fn date_time_error(path: String, message: &str) -> (String, String) {
+    const KEY: &str = "$__toml_private_datetime";
+    if !path.contains(KEY) && !message.contains(KEY) {
+        return (path, message.to_string());
+    }
+    let path = path
+        .strip_suffix(KEY)
+        .map(|p| p.trim_end_matches('.').to_string())
+        .unwrap_or(path);
+    let expected = message
+        .split_once(", expected ")
+        .map_or(String::new(), |(_, keys)| format!(" with the keys {keys}"));
+    (
+        path,
+        format!("invalid type: a date-time, expected a table{expected}"),
+    )
+}
+
 pub(crate) fn v3(a: Vec3) -> Vector {
     Vector::new(a[0], a[1], a[2])
+}
+
+/// Particles of a block's lattice at spacing `s` (as [`crate::FluidWorld::add_block`] fills it),
+/// in f64 (infinite for a box too large for f32).
+fn block_lattice(b: &BlockSpec, s: f64) -> f64 {
+    let e = v3(b.max) - v3(b.min);
+    let n = |e: f32| ((e as f64 / s) + 1e-4).floor().max(0.0);
+    n(e.x) * n(e.y) * n(e.z)
+}
+
+/// Wetted area of a tank's inner faces, m².
+fn tank_area(t: &TankSpec) -> f64 {
+    let e = v3(t.max) - v3(t.min);
+    let (x, y, z) = (e.x as f64, e.y as f64, e.z as f64);
+    2.0 * (x * y + y * z) + x * z * if t.closed == Some(true) { 2.0 } else { 1.0 }
+}
+
+/// Most fluid particles one block may fill, and most boundary samples one tank or coupled
+/// collider may get: particle ids are `u32` (never reused), and 2³² boundary samples would
+/// take some 200 GB. Beyond any machine, so refused by the scene check itself; below it,
+/// `sleepy-sph run` and `check` refuse a scene against the available memory.
+const MAX_PER_OBJECT: f64 = u32::MAX as f64;
+
+/// Every block, tank and coupled collider within [`MAX_PER_OBJECT`] at `spacing`.
+fn check_sizes(file: &SceneFile, spacing: f32) -> FResult<()> {
+    let s = spacing as f64;
+    let too_many = |path: String, n: f64, what: &str| {
+        ferr(
+            path,
+            format!(
+                "would have about {n:.3e} {what} at the spacing {spacing} m, more than the 2^32 \
+                 a world can hold; use a larger fluid.spacing or a smaller size"
+            ),
+        )
+    };
+    for (i, b) in file.block.iter().enumerate() {
+        let n = block_lattice(b, s);
+        if n.is_nan() || n > MAX_PER_OBJECT {
+            return Err(too_many(format!("block[{i}].max"), n, "fluid particles"));
+        }
+    }
+    for (i, t) in file.tank.iter().enumerate() {
+        let n = tank_area(t) / (s * s);
+        if n.is_nan() || n > MAX_PER_OBJECT {
+            return Err(too_many(format!("tank[{i}].max"), n, "boundary samples"));
+        }
+    }
+    for (i, b) in file.body.iter().enumerate() {
+        if !b.coupled.unwrap_or(true) {
+            continue;
+        }
+        for (j, c) in b.collider.iter().enumerate() {
+            let n = collider_area(c) / (s * s);
+            if n.is_nan() || n > MAX_PER_OBJECT {
+                let field = match c.shape {
+                    ShapeKind::Cuboid => "half_extents",
+                    _ => "radius",
+                };
+                return Err(too_many(
+                    format!("body[{i}].collider[{j}].{field}"),
+                    n,
+                    "boundary samples",
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 fn collider_area(c: &ColliderSpec) -> f64 {
@@ -498,6 +586,7 @@ fn scene_field(lib: &str) -> String {
         ("fluid.viscosity.artificial.alpha", "fluid.viscosity_alpha"),
         ("fluid.viscosity.kinematic.nu", "fluid.kinematic_viscosity"),
         ("fluid.negative_pressure.repulsive.k", "fluid.repulsion_k"),
+        ("solver.domain", "solver.domain_max"),
     ] {
         if let Some(rest) = lib.strip_prefix(from) {
             return format!("{to}{rest}");
@@ -518,6 +607,12 @@ fn lib_err(e: SphError) -> FieldError {
 fn spacing_for_particles(file: &SceneFile, particles: u64) -> FResult<f32> {
     if particles == 0 {
         return Err(ferr("fluid.particles", "must be at least 1"));
+    }
+    if particles > u32::MAX as u64 {
+        return Err(ferr(
+            "fluid.particles",
+            format!("must be at most 2^32 (particle ids are u32), got {particles}"),
+        ));
     }
     let volume: f64 = file
         .block
@@ -568,8 +663,8 @@ fn check_emitter_radius(e: &EmitterSpec, spacing: f32, path: &str) -> FResult<()
     Ok(())
 }
 
-/// What a new spacing must satisfy (blocks at least one spacing thick, emitters at least half a
-/// spacing in radius), for [`Scene::set_particle_count`]: errors name `fluid.particles` and say
+/// What a new spacing must satisfy (blocks at least one spacing thick, no block, tank or coupled
+/// collider too large for a world at it, emitters at least half a spacing in radius), for [`Scene::set_particle_count`]: errors name `fluid.particles` and say
 /// what is too small.
 fn check_spacing(file: &SceneFile, spacing: f32) -> FResult<()> {
     let too_small = |fe: FieldError| {
@@ -582,6 +677,7 @@ fn check_spacing(file: &SceneFile, spacing: f32) -> FResult<()> {
         )
     };
     check_blocks(file, spacing).map_err(too_small)?;
+    check_sizes(file, spacing).map_err(too_small)?;
     for (i, e) in file.emitter.iter().enumerate() {
         check_emitter_radius(e, spacing, &format!("emitter[{i}].radius")).map_err(too_small)?;
     }
@@ -750,7 +846,20 @@ fn resolve(file: SceneFile, origin: &str, src: &str) -> FResult<Scene> {
         periodic: d.periodic,
         // without both corners, derived from the scene when it is built (Scene::build)
         domain: match (s.domain_min, s.domain_max) {
-            (Some(a), Some(b)) => Some(Domain::new(v3(a), v3(b))),
+            (Some(a), Some(b)) => {
+                // named as the file's keys (the library's check names `solver.domain`)
+                let lo = finite3("solver.domain_min", a)?;
+                let hi = finite3("solver.domain_max", b)?;
+                if !lo.cmplt(hi).all() {
+                    return Err(ferr(
+                        "solver.domain_max",
+                        format!(
+                            "must exceed domain_min along every axis, got domain_min {a:?}, domain_max {b:?}"
+                        ),
+                    ));
+                }
+                Some(Domain::new(lo, hi))
+            }
             (None, None) => None,
             (Some(_), None) => {
                 return Err(ferr(
@@ -1011,6 +1120,8 @@ fn resolve(file: SceneFile, origin: &str, src: &str) -> FResult<Scene> {
     for (i, d) in file.drain.iter().enumerate() {
         check_box(&format!("drain[{i}]"), d.min, d.max)?;
     }
+    // the bodies' shapes are checked by now
+    check_sizes(&file, spacing)?;
 
     // probes
     for (i, pr) in file.probe.iter().enumerate() {

@@ -9,6 +9,50 @@ use serde::Deserialize;
 /// A 3-vector as written in a scene file: `[x, y, z]`.
 pub type Vec3 = [f32; 3];
 
+/// Reads a [`Vec3`] as exactly three numbers: serde's own arrays stop after their length, so
+/// `[1, 2, 3, 4]` would be taken as `[1, 2, 3]` without a word (found by tests/prop_scene.rs).
+mod vec3 {
+    use super::Vec3;
+    use serde::Deserializer;
+    use serde::de::{self, IgnoredAny, SeqAccess, Visitor};
+    use std::fmt;
+
+    struct Exact;
+
+    impl<'de> Visitor<'de> for Exact {
+        type Value = Vec3;
+
+        fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            f.write_str("an array of three numbers [x, y, z]")
+        }
+
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Vec3, A::Error> {
+            let mut v = [0.0f32; 3];
+            for (i, x) in v.iter_mut().enumerate() {
+                *x = seq
+                    .next_element()?
+                    .ok_or_else(|| de::Error::invalid_length(i, &self))?;
+            }
+            let mut n = 3;
+            while seq.next_element::<IgnoredAny>()?.is_some() {
+                n += 1;
+            }
+            if n > 3 {
+                return Err(de::Error::invalid_length(n, &self));
+            }
+            Ok(v)
+        }
+    }
+
+    pub(super) fn exact<'de, D: Deserializer<'de>>(d: D) -> Result<Vec3, D::Error> {
+        d.deserialize_seq(Exact)
+    }
+
+    pub(super) fn optional<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Vec3>, D::Error> {
+        exact(d).map(Some)
+    }
+}
+
 /// The whole scene file.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -22,6 +66,7 @@ pub struct SceneFile {
     /// Simulated seconds (default 2).
     pub duration: Option<f64>,
     /// Gravity, m/s² (default `[0, -9.81, 0]`).
+    #[serde(default, deserialize_with = "vec3::optional")]
     pub gravity: Option<Vec3>,
     /// Fluid parameters.
     #[serde(default)]
@@ -148,8 +193,10 @@ pub struct SolverSection {
     /// Fixed time step, s.
     pub fixed_dt: Option<f32>,
     /// Lower corner of the domain, m.
+    #[serde(default, deserialize_with = "vec3::optional")]
     pub domain_min: Option<Vec3>,
     /// Upper corner of the domain, m.
+    #[serde(default, deserialize_with = "vec3::optional")]
     pub domain_max: Option<Vec3>,
     /// Most substeps per frame.
     pub max_substeps_per_frame: Option<u32>,
@@ -236,8 +283,10 @@ pub enum CouplingKind {
 #[serde(deny_unknown_fields)]
 pub struct TankSpec {
     /// Inner lower corner, m.
+    #[serde(deserialize_with = "vec3::exact")]
     pub min: Vec3,
     /// Inner upper corner, m.
+    #[serde(deserialize_with = "vec3::exact")]
     pub max: Vec3,
     /// With a lid (default false: open top).
     pub closed: Option<bool>,
@@ -252,10 +301,13 @@ pub struct TankSpec {
 #[serde(deny_unknown_fields)]
 pub struct BlockSpec {
     /// Lower corner, m.
+    #[serde(deserialize_with = "vec3::exact")]
     pub min: Vec3,
     /// Upper corner, m.
+    #[serde(deserialize_with = "vec3::exact")]
     pub max: Vec3,
     /// Initial velocity, m/s.
+    #[serde(default, deserialize_with = "vec3::optional")]
     pub velocity: Option<Vec3>,
 }
 
@@ -281,12 +333,16 @@ pub struct BodySpec {
     #[serde(rename = "type")]
     pub kind: Option<BodyKind>,
     /// Position of the body's origin, m.
+    #[serde(default, deserialize_with = "vec3::optional")]
     pub position: Option<Vec3>,
     /// Rotation as a scaled axis (axis × angle in radians).
+    #[serde(default, deserialize_with = "vec3::optional")]
     pub rotation: Option<Vec3>,
     /// Initial linear velocity, m/s.
+    #[serde(default, deserialize_with = "vec3::optional")]
     pub linear_velocity: Option<Vec3>,
     /// Initial angular velocity, rad/s.
+    #[serde(default, deserialize_with = "vec3::optional")]
     pub angular_velocity: Option<Vec3>,
     /// Rapier linear damping.
     pub linear_damping: Option<f32>,
@@ -312,10 +368,13 @@ pub struct BodySpec {
 #[serde(deny_unknown_fields)]
 pub struct MotionSpec {
     /// Constant linear velocity, m/s.
+    #[serde(default, deserialize_with = "vec3::optional")]
     pub linear_velocity: Option<Vec3>,
     /// Constant angular velocity, rad/s (about the body's origin).
+    #[serde(default, deserialize_with = "vec3::optional")]
     pub angular_velocity: Option<Vec3>,
     /// Oscillation amplitude, m: `position + amplitude sin(2 pi frequency t)`.
+    #[serde(default, deserialize_with = "vec3::optional")]
     pub amplitude: Option<Vec3>,
     /// Oscillation frequency, Hz.
     pub frequency: Option<f32>,
@@ -357,14 +416,17 @@ pub struct ColliderSpec {
     /// Shape kind.
     pub shape: ShapeKind,
     /// Cuboid half extents, m.
+    #[serde(default, deserialize_with = "vec3::optional")]
     pub half_extents: Option<Vec3>,
     /// Radius, m.
     pub radius: Option<f32>,
     /// Half height along the local y axis, m.
     pub half_height: Option<f32>,
     /// Position relative to the body, m.
+    #[serde(default, deserialize_with = "vec3::optional")]
     pub position: Option<Vec3>,
     /// Rotation relative to the body (scaled axis, radians).
+    #[serde(default, deserialize_with = "vec3::optional")]
     pub rotation: Option<Vec3>,
     /// Density, kg/m³ (1000).
     pub density: Option<f32>,
@@ -379,8 +441,10 @@ pub struct ColliderSpec {
 #[serde(deny_unknown_fields)]
 pub struct EmitterSpec {
     /// Centre of the nozzle, m.
+    #[serde(deserialize_with = "vec3::exact")]
     pub position: Vec3,
     /// Velocity of the emitted fluid, m/s (its direction is the nozzle's axis).
+    #[serde(deserialize_with = "vec3::exact")]
     pub velocity: Vec3,
     /// Nozzle radius, m.
     pub radius: f32,
@@ -395,8 +459,10 @@ pub struct EmitterSpec {
 #[serde(deny_unknown_fields)]
 pub struct DrainSpec {
     /// Lower corner, m.
+    #[serde(deserialize_with = "vec3::exact")]
     pub min: Vec3,
     /// Upper corner, m.
+    #[serde(deserialize_with = "vec3::exact")]
     pub max: Vec3,
 }
 
@@ -425,6 +491,7 @@ pub struct ProbeSpec {
     /// Height probe: z of the column, m.
     pub z: Option<f32>,
     /// Pressure probe: the point, m.
+    #[serde(default, deserialize_with = "vec3::optional")]
     pub point: Option<Vec3>,
     /// Body probe: the body's name.
     pub body: Option<String>,

@@ -398,8 +398,9 @@ impl SceneRunner {
     /// `dir/scene.toml`) from its `checkpoint.json`: restores the fluid, the emitters, the
     /// Rapier world and the coupling, reads back the tables up to the checkpoint's frame, and
     /// writes the later frames into `dir` again, bit-identical to those of the run that wrote
-    /// the checkpoint. No more checkpoints are taken. Only on a runner fresh from
-    /// [`SceneRunner::new`].
+    /// the checkpoint. No more checkpoints are taken on the schedule
+    /// ([`SceneRunner::write_checkpoint`] still writes one, for a resumed run that stops early).
+    /// Only on a runner fresh from [`SceneRunner::new`].
     pub fn resume(mut self, dir: impl AsRef<Path>) -> Result<Self, RunError> {
         if self.frame != 0 || self.output.is_some() {
             return Err(RunError::Invalid {
@@ -496,6 +497,23 @@ impl SceneRunner {
         self.finish_frame(line, t0);
         self.write_frame()?;
         Ok(self.record)
+    }
+
+    /// Writes `checkpoint.json` of the last frame taken now, off the `checkpoint_every`
+    /// schedule, for a run that stops early and is to be continued by [`SceneRunner::resume`]
+    /// (`sleepy-sph run` on Ctrl-C, docs/stability.md). Only with output that takes
+    /// checkpoints: a [`RunOutput`] with `checkpoint_every`, or a folder resumed from its
+    /// checkpoint. Returns the frame the checkpoint holds, or `None` without such output or
+    /// after the last frame (a finished run has nothing to resume). As a checkpoint on the
+    /// schedule, it makes the next step rebuild the neighbour lists, as a resume does, so the
+    /// frames after it are the same whether this runner goes on or the run is resumed.
+    pub fn write_checkpoint(&mut self) -> Result<Option<u64>, RunError> {
+        let Some(mut out) = self.output.take() else {
+            return Ok(None);
+        };
+        let r = out.write_checkpoint(self);
+        self.output = Some(out);
+        r
     }
 
     /// Steps every remaining frame.

@@ -69,6 +69,11 @@ pub(super) struct RunFolder {
     dir: PathBuf,
     checkpoint_every: Option<f64>,
     next_checkpoint: Option<f64>,
+    /// Whether [`RunFolder::write_checkpoint`] writes: the folder was started with
+    /// `checkpoint_every`, or resumed from its checkpoint.
+    checkpoints: bool,
+    /// The frame of the last `checkpoint.json` this folder wrote or was resumed from.
+    last_checkpoint: Option<u64>,
     stats: Vec<FrameRecord>,
     body_rows: Vec<BodyRow>,
     probe_rows: Vec<Vec<f64>>,
@@ -104,6 +109,7 @@ impl RunFolder {
         let src = r.scene.source().as_bytes();
         write_atomic(dir.join("scene.toml"), |w| w.write_all(src))?;
         let mut folder = Self::new(r, dir, output.checkpoint_every);
+        folder.checkpoints = output.checkpoint_every.is_some();
         if r.probe_rate.is_some() && !r.probes.is_empty() {
             // the header now, the samples appended frame by frame (frame 0's is the first)
             folder.open_samples(r, &[])?;
@@ -118,6 +124,8 @@ impl RunFolder {
             next_checkpoint: checkpoint_every
                 .map(|c| ((r.built.fluid.time() / c + 1e-9).floor() + 1.0) * c),
             checkpoint_every,
+            checkpoints: false,
+            last_checkpoint: None,
             dir,
             stats: Vec::with_capacity(r.frames as usize + 1),
             body_rows: Vec::new(),
@@ -188,6 +196,10 @@ impl RunFolder {
         r.samples.clear();
 
         let mut folder = Self::new(r, dir.to_path_buf(), None);
+        // no checkpoints on the schedule, but an interrupted resume writes one
+        // (SceneRunner::write_checkpoint)
+        folder.checkpoints = true;
+        folder.last_checkpoint = Some(cp.frame);
         folder.stats = read_rows(&dir.join("stats.csv"), cp.frame, 1)?;
         if let Some(last) = folder.stats.last() {
             r.record = *last;
@@ -308,20 +320,43 @@ impl RunFolder {
         )?;
         if let (Some(every), Some(at)) = (self.checkpoint_every, self.next_checkpoint) {
             if line.time >= at - 1e-9 && k < r.frames {
-                let cp = CheckpointRef {
-                    frame: k,
-                    fluid: r.built.fluid.snapshot(),
-                    emitters: &r.emitters,
-                    physics: &r.built.physics,
-                    coupling: &r.built.coupling,
-                };
-                write_atomic(self.dir.join("checkpoint.json"), |w| {
-                    serde_json::to_writer(&mut *w, &cp).map_err(std::io::Error::from)
-                })?;
+                self.checkpoint(r)?;
                 self.next_checkpoint = Some(((line.time / every + 1e-9).floor() + 1.0) * every);
             }
         }
         Ok(())
+    }
+
+    /// Writes `checkpoint.json` (atomically) of the runner's current frame.
+    fn checkpoint(&mut self, r: &mut SceneRunner) -> Result<(), RunError> {
+        let cp = CheckpointRef {
+            frame: r.frame,
+            fluid: r.built.fluid.snapshot(),
+            emitters: &r.emitters,
+            physics: &r.built.physics,
+            coupling: &r.built.coupling,
+        };
+        write_atomic(self.dir.join("checkpoint.json"), |w| {
+            serde_json::to_writer(&mut *w, &cp).map_err(std::io::Error::from)
+        })?;
+        self.last_checkpoint = Some(r.frame);
+        Ok(())
+    }
+
+    /// Writes `checkpoint.json` of the current frame off the schedule, if this folder takes
+    /// checkpoints, the run is not over and the file does not hold this frame already; returns
+    /// the frame the file holds (None: no checkpoint).
+    pub(super) fn write_checkpoint(
+        &mut self,
+        r: &mut SceneRunner,
+    ) -> Result<Option<u64>, RunError> {
+        if !self.checkpoints || r.frame >= r.frames {
+            return Ok(None);
+        }
+        if self.last_checkpoint != Some(r.frame) {
+            self.checkpoint(r)?;
+        }
+        Ok(self.last_checkpoint)
     }
 
     /// Draws the statistics plots and says what was written.
