@@ -23,7 +23,8 @@
 //! turned into a failure); a build error names a field as above. A parsed scene whose memory
 //! estimate is over [`BUILD_BUDGET`] is not built (a mutated spacing may ask for billions of
 //! particles; `sleepy-sph run` and `check` refuse those against the available memory,
-//! tests/errors.rs) and is counted.
+//! tests/cli.rs) and is counted, unless some block, tank or collider certainly needs more than
+//! 2³² particles or samples: then the build must refuse it, naming it, before allocating.
 //!
 //! The inputs come from a fixed seed, so CI sees the same ones every run.
 
@@ -1087,6 +1088,7 @@ struct Tally {
     built: u64,
     build_errors: u64,
     over_budget: u64,
+    over_limit_refused: u64,
 }
 
 #[test]
@@ -1156,6 +1158,40 @@ fn prop_scene_file() {
         })?;
         if figures.1 > BUILD_BUDGET {
             t.over_budget += 1;
+            // past 2^32 particles or samples for some object the build must refuse before it
+            // allocates: built then (the totals over that many objects make one certain)
+            let c = figures.0;
+            let f = &scene.file;
+            let colliders: usize = f.body.iter().map(|b| b.collider.len()).sum();
+            let limit = u32::MAX as u64;
+            let certain = c.block_particles / (f.block.len().max(1) as u64) > limit
+                || c.boundary_samples / ((f.tank.len() + colliders).max(1) as u64) > limit;
+            if !certain {
+                return Ok(());
+            }
+            let built =
+                catch_unwind(AssertUnwindSafe(|| scene.build().map(|_| ()))).map_err(|_| {
+                    TestCaseError::fail(format!("Scene::build panicked on:\n{}", case.text))
+                })?;
+            match built {
+                Ok(()) => {
+                    return Err(TestCaseError::fail(format!(
+                        "built a scene past 2^32 particles or samples ({c:?}):\n{}",
+                        case.text
+                    )));
+                }
+                Err(e) => {
+                    t.over_limit_refused += 1;
+                    names_a_field(&e, &case.text, &case.added).map_err(|why| {
+                        TestCaseError::fail(format!(
+                            "the build error `{e}` does not name a field ({why})"
+                        ))
+                    })?;
+                    if e.path.is_empty() {
+                        return Err(TestCaseError::fail(format!("`{e}` names no field")));
+                    }
+                }
+            }
             return Ok(());
         }
         let built = catch_unwind(AssertUnwindSafe(|| {
@@ -1190,7 +1226,8 @@ fn prop_scene_file() {
     println!(
         "prop_scene_file: {} inputs tried ({} rejected with an error naming the field, {} of them \
          syntax errors with a line; {} naming exactly the key a single edit broke), {} built, \
-         {} refused by the build naming a field, {} parsed but over the {} MiB build budget",
+         {} refused by the build naming a field, {} parsed but over the {} MiB build budget \
+         ({} of them past 2^32 particles or samples, refused by the build naming the object)",
         t.inputs,
         t.rejected,
         t.syntax_errors,
@@ -1198,7 +1235,8 @@ fn prop_scene_file() {
         t.built,
         t.build_errors,
         t.over_budget,
-        BUILD_BUDGET >> 20
+        BUILD_BUDGET >> 20,
+        t.over_limit_refused
     );
     assert!(
         t.inputs >= CASES as u64,

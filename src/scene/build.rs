@@ -71,7 +71,12 @@ impl Scene {
     /// Builds the fluid world (tanks, blocks), the Rapier world (bodies, and the tanks' walls as
     /// fixed cuboid colliders so that bodies land on the floor) and the [`RapierCoupling`] of
     /// the coupled bodies' colliders (sampled into the fluid at the first step).
+    ///
+    /// A block, tank or coupled collider that would need more than 2³² particles or boundary
+    /// samples at the spacing is refused, naming it, before anything is allocated.
     pub fn build(&self) -> Result<BuiltScene, SceneError> {
+        super::check_sizes(&self.file, self.fluid.spacing)
+            .map_err(|fe| self.error(&fe.path, fe.message))?;
         let lib = |path: &str, e: crate::SphError| self.error(path, e.to_string());
         let mut fluid = FluidWorld::builder()
             .fluid(self.fluid)

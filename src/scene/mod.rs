@@ -463,12 +463,12 @@ fn tank_area(t: &TankSpec) -> f64 {
 
 /// Most fluid particles one block may fill, and most boundary samples one tank or coupled
 /// collider may get: particle ids are `u32` (never reused), and 2³² boundary samples would
-/// take some 200 GB. Beyond any machine, so refused by the scene check itself; below it,
-/// `sleepy-sph run` and `check` refuse a scene against the available memory.
+/// take some 200 GB. Beyond any machine: [`Scene::build`] refuses it before allocating
+/// (`sleepy-sph run` and `check` refuse a scene earlier, against the available memory).
 const MAX_PER_OBJECT: f64 = u32::MAX as f64;
 
 /// Every block, tank and coupled collider within [`MAX_PER_OBJECT`] at `spacing`.
-fn check_sizes(file: &SceneFile, spacing: f32) -> FResult<()> {
+pub(crate) fn check_sizes(file: &SceneFile, spacing: f32) -> FResult<()> {
     let s = spacing as f64;
     let too_many = |path: String, n: f64, what: &str| {
         ferr(
@@ -1120,8 +1120,6 @@ fn resolve(file: SceneFile, origin: &str, src: &str) -> FResult<Scene> {
     for (i, d) in file.drain.iter().enumerate() {
         check_box(&format!("drain[{i}]"), d.min, d.max)?;
     }
-    // the bodies' shapes are checked by now
-    check_sizes(&file, spacing)?;
 
     // probes
     for (i, pr) in file.probe.iter().enumerate() {
