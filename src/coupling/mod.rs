@@ -46,7 +46,7 @@ use std::collections::BTreeMap;
 type Raw = (u32, u32);
 
 pub use displace::DISPLACE_GAP;
-pub use registry::CoupledCollider;
+pub use registry::{CoupledCollider, PER_FRAME_MIN_DENSITY_RATIO};
 pub use tank::box_tank_colliders;
 pub use wake::{BodyWake, SleepingLoad};
 

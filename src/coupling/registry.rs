@@ -1,7 +1,7 @@
 //! The registry of coupled colliders: which colliders the fluid feels, their boundary objects,
 //! where their bodies are, and the forces that go back to the bodies.
 
-use super::{CouplingSelection, FrameStart, RapierCoupling, Raw};
+use super::{CouplingMode, CouplingSelection, FrameStart, RapierCoupling, Raw};
 use crate::boundary::{BoundarySamples, SamplingOptions, Wall, sample_shape};
 use crate::error::{SphError, SphResult};
 use crate::math::{Pose, Vector};
@@ -77,6 +77,9 @@ impl RapierCoupling {
             }
             if region.is_none() {
                 region = Some(self.options.region.or_else(|| fluid_region(fluid)));
+            }
+            if self.mode == CouplingMode::PerFrame {
+                check_added_mass(fluid, bodies, colliders, h, c)?;
             }
             let entry = self.register(fluid, bodies, h, c, region.unwrap())?;
             if self.options.displace_fluid && fluid.boundary_has_solid(entry.boundary)? {
@@ -280,6 +283,75 @@ impl RapierCoupling {
             rb.add_torque(f.torque, false);
         }
     }
+}
+
+/// Lightest dynamic body, as its density over the fluid's rest density, that
+/// [`CouplingMode::PerFrame`] couples: below it a body is refused when it is registered (the
+/// added-mass limit of the explicit once-per-frame exchange).
+///
+/// Measured (`tests/extremes_bodies.rs`, docs/coupling.md "The added-mass limit"): a flat box
+/// 0.2 x 0.12 x 0.2 m dropped from 4 cm above a pool at the default spacing (0.02 m) and 1/60 s
+/// frames is thrown out of the water at 25 m/s at 100 kg/m³ (ratio 0.10), rises to the tank's
+/// rim at 150 and comes back below its release height plus 7 cm at 200. Shorter frames lower
+/// the limit (with 1/240 s frames 100 kg/m³ stays bounded, 10 kg/m³ does not), but the refusal
+/// does not know the frame length. [`CouplingMode::Lockstep`] has no such limit: the same box
+/// stays bounded down to 1 kg/m³.
+pub const PER_FRAME_MIN_DENSITY_RATIO: f32 = 0.2;
+
+/// Refuses, in `PerFrame`, a dynamic body lighter than [`PER_FRAME_MIN_DENSITY_RATIO`] times
+/// the fluid's rest density: its mass over the volume of its solid colliders (meshes,
+/// heightfields and polylines have no volume and are left out; a body with none is not checked).
+fn check_added_mass(
+    fluid: &FluidWorld,
+    bodies: &RigidBodySet,
+    colliders: &ColliderSet,
+    h: ColliderHandle,
+    c: &Collider,
+) -> SphResult<()> {
+    let Some((b, rb)) = c.parent().and_then(|b| bodies.get(b).map(|rb| (b, rb))) else {
+        return Ok(());
+    };
+    if !rb.is_dynamic() {
+        return Ok(());
+    }
+    let volume: f32 = rb
+        .colliders()
+        .iter()
+        .filter_map(|&ch| colliders.get(ch))
+        .filter(|o| {
+            !matches!(
+                o.shape().as_typed_shape(),
+                TypedShape::TriMesh(_) | TypedShape::HeightField(_) | TypedShape::Polyline(_)
+            )
+        })
+        .map(|o| o.volume())
+        .sum();
+    if volume.is_nan() || volume <= 0.0 {
+        return Ok(());
+    }
+    let rho0 = fluid.fluid_params().rest_density;
+    let density = rb.mass() / volume;
+    let ratio = density / rho0;
+    // a body built at exactly the limit's density comes out a few ulps lighter (mass and
+    // volume in f32): accept it
+    if ratio >= PER_FRAME_MIN_DENSITY_RATIO * (1.0 - 1e-5) {
+        return Ok(());
+    }
+    Err(SphError::invalid(
+        format!(
+            "rigid body {:?} (collider {:?}) density",
+            b.into_raw_parts(),
+            h.into_raw_parts()
+        ),
+        format!(
+            "{density} kg/m^3 (mass {} kg over {volume} m^3 of colliders) is {ratio:.3} times \
+             fluid.rest_density, below PER_FRAME_MIN_DENSITY_RATIO = {PER_FRAME_MIN_DENSITY_RATIO}, \
+             the added-mass limit of CouplingMode::PerFrame (a lighter body is thrown out of the \
+             water: measured with 1/60 s frames, docs/coupling.md); use CouplingMode::Lockstep \
+             (measured bounded down to 1 kg/m^3) or a denser body",
+            rb.mass()
+        ),
+    ))
 }
 
 /// The fluid's bounding box grown by half its largest side and four spacings; `None` without
