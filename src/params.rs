@@ -189,6 +189,10 @@ pub enum SimdMode {
     Scalar,
 }
 
+/// Largest particle spacing, m. The neighbour loops pad their groups of eight with a sentinel
+/// 1e18 m away, which must lie outside every particle's support.
+pub const MAX_SPACING: f32 = 1.0e6;
+
 /// A fixed time step ([`SolverParams::fixed_dt`]) more than this many times the acoustic CFL
 /// limit `cfl_factor h / c_s` is refused: the clamping to the stable step would take every
 /// substep, so the setting means nothing.
@@ -336,6 +340,12 @@ impl FluidParams {
     /// Checks every field; the error names the first bad one (`fluid.spacing`, ...).
     pub fn validate(&self) -> SphResult<()> {
         positive("fluid.spacing", self.spacing)?;
+        if self.spacing > MAX_SPACING {
+            return Err(SphError::invalid(
+                "fluid.spacing",
+                format!("must be at most {MAX_SPACING} m, got {}", self.spacing),
+            ));
+        }
         positive("fluid.rest_density", self.rest_density)?;
         positive("fluid.gamma", self.gamma)?;
         match self.speed_of_sound {

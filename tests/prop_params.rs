@@ -122,6 +122,7 @@ fn params() -> impl Strategy<Value = Params> {
         ("solver.viscous_factor", 0.125),
         ("solver.max_dt", 0.005),
         ("solver.neighbor_skin", 0.1),
+        ("solver.origin", 1.0),
     ]);
     let sleep = fields(vec![
         ("wake_speed", 1.0),
@@ -192,6 +193,7 @@ const DEFAULTS: &[(&str, f32)] = &[
     ("solver.viscous_factor", 0.125),
     ("solver.max_dt", 0.005),
     ("solver.neighbor_skin", 0.1),
+    ("solver.origin", 1.0),
     ("wake_speed", 1.0),
     ("sleep_speed", 0.6),
     ("pressure_change", 3.0),
@@ -357,6 +359,8 @@ impl Params {
             },
             periodic,
             domain,
+            // the same random value on every axis (any finite origin is valid)
+            origin: sleepy_sph::math::DVec3::splat(pick(s, "solver.origin", 0.0) as f64),
         };
 
         let sl = &self.sleep;

@@ -499,6 +499,8 @@ struct Candidates {
     y: Vec<f32>,
     z: Vec<f32>,
     idx: Vec<u32>,
+    /// Real candidates; the lanes from here to the next multiple of eight are [`FAR`] padding.
+    count: usize,
 }
 
 impl Candidates {
@@ -572,6 +574,7 @@ impl Candidates {
             });
         }
         // pad to a multiple of eight with FAR
+        self.count = n;
         let padded = n.div_ceil(8) * 8;
         for k in n..padded {
             unsafe {
@@ -615,7 +618,11 @@ impl Candidates {
                 let dy = _mm256_sub_ps(py, _mm256_loadu_ps(ys.add(j)));
                 let dz = _mm256_sub_ps(pz, _mm256_loadu_ps(zs.add(j)));
                 let d2 = _mm256_fmadd_ps(dx, dx, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dz, dz)));
-                let m = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(d2, lim)) as usize;
+                let mut m = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(d2, lim)) as usize;
+                if j + 8 > self.count {
+                    // never a padding lane, however large the radius
+                    m &= (1usize << (self.count - j)) - 1;
+                }
                 // branch-free compaction: move the selected lanes' indices to the front
                 let ids = _mm256_loadu_si256(is.add(j) as *const __m256i);
                 let perm = _mm256_loadu_si256(COMPACT[m].as_ptr() as *const __m256i);
