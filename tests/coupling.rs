@@ -210,7 +210,9 @@ fn colliders_added_and_removed() {
     assert!(coupling.boundary_of(floor).is_some());
     let (_, ball) = physics.insert(
         RigidBodyBuilder::dynamic().translation(Vector::new(0.25, 0.4, 0.25)),
-        ColliderBuilder::ball(0.1),
+        // a body PerFrame accepts (Rapier's default density, 1 kg/m^3, is below the added-mass
+        // limit `PER_FRAME_MIN_DENSITY_RATIO`: docs/coupling.md)
+        ColliderBuilder::ball(0.1).density(1000.0),
     );
     let sensor = physics.insert_collider(ColliderBuilder::ball(0.1).sensor(true), None);
     coupling
