@@ -64,7 +64,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     mode.validate()?;
     eprintln!("{mode:?}");
-    let r = corner::run_corner(n, mode, SolverParams::default(), jitter, until, true)?;
+    let extras = corner::CornerExtras::default();
+    let r = corner::run_corner_with(
+        n,
+        mode,
+        SolverParams::default(),
+        jitter,
+        until,
+        true,
+        &extras,
+    )?;
     std::fs::write(&a[4], serde_json::to_string(&r)?).map_err(|e| format!("{}: {e}", a[4]))?;
     println!("{mode:?} wall {:.1} s", r.wall_s);
     Ok(())

@@ -100,6 +100,19 @@ enum Command {
         /// corner-dam-break: jitter of the initial positions, in spacings.
         #[arg(long, default_value_t = 0.0)]
         jitter: f32,
+        /// corner-dam-break: artificial viscosity coefficient alpha instead of the scene's
+        /// (0.02).
+        #[arg(long, allow_negative_numbers = true)]
+        viscosity_alpha: Option<f32>,
+        /// corner-dam-break: further height-map times, s (multiples of 0.05 s up to --until,
+        /// comma-separated or repeated).
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        maps_at: Vec<f64>,
+        /// corner-dam-break: stop at T_rest + 1 s once the run has come to rest (the
+        /// column-height standard deviation below 0.25 spacing for a second; its height map
+        /// is written there), or at --until.
+        #[arg(long)]
+        stop_at_rest: bool,
         /// corner-dam-break, harbor: also write the full result (height maps) as JSON to this
         /// file.
         #[arg(long)]
@@ -226,6 +239,9 @@ fn main() -> ExitCode {
             sleep_speed,
             until,
             jitter,
+            viscosity_alpha,
+            maps_at,
+            stop_at_rest,
             out,
             particles,
             steps,
@@ -267,6 +283,16 @@ fn main() -> ExitCode {
                 Err(e.into())
             } else if active.is_some() && scene != "partly-active" {
                 Err(format!("--active applies to --scene partly-active only, not {scene}").into())
+            } else if scene != "corner-dam-break"
+                && let Some(arg) = [
+                    (viscosity_alpha.is_some(), "--viscosity-alpha"),
+                    (!maps_at.is_empty(), "--maps-at"),
+                    (stop_at_rest, "--stop-at-rest"),
+                ]
+                .iter()
+                .find_map(|(given, arg)| given.then_some(*arg))
+            {
+                Err(format!("{arg} applies to --scene corner-dam-break only, not {scene}").into())
             } else if scene == "harbor" {
                 cli::harbor::harbor(&cli::harbor::HarborOptions {
                     particles,
@@ -280,7 +306,12 @@ fn main() -> ExitCode {
                     out,
                 })
             } else if scene == "corner-dam-break" {
-                cli::bench::corner(particles, sleep, solver, jitter, until, out)
+                let extras = cli::corner::CornerExtras {
+                    viscosity_alpha,
+                    maps_at,
+                    stop_at_rest,
+                };
+                cli::bench::corner(particles, sleep, solver, jitter, until, out, &extras)
             } else {
                 cli::bench::bench(&BenchOptions {
                     scene,

@@ -345,7 +345,8 @@ pub fn bench(opts: &BenchOptions) -> CliResult {
     Ok(())
 }
 
-/// `sleepy-sph bench --scene corner-dam-break`: runs [`corner::run_corner`], writes the whole
+/// `sleepy-sph bench --scene corner-dam-break`: runs [`corner::run_corner_with`] (with the
+/// `--viscosity-alpha`, `--maps-at` and `--stop-at-rest` of `extras`), writes the whole
 /// result to `out` (JSON) if given and prints a summary as one JSON object.
 pub fn corner(
     particles: usize,
@@ -354,6 +355,7 @@ pub fn corner(
     jitter: f32,
     until: f64,
     out: Option<PathBuf>,
+    extras: &corner::CornerExtras,
 ) -> CliResult {
     solver.validate()?;
     if particles == 0 {
@@ -365,7 +367,13 @@ pub fn corner(
     if !(jitter.is_finite() && jitter >= 0.0) {
         return Err(format!("--jitter must be non-negative, got {jitter}").into());
     }
-    let r = corner::run_corner(particles, sleep, solver, jitter, until, true)?;
+    if let Some(alpha) = extras.viscosity_alpha
+        && !(alpha.is_finite() && alpha >= 0.0)
+    {
+        return Err(format!("--viscosity-alpha must be non-negative, got {alpha}").into());
+    }
+    corner::check_map_times(&extras.maps_at, until)?;
+    let r = corner::run_corner_with(particles, sleep, solver, jitter, until, true, extras)?;
     let text = serde_json::to_string(&r)?;
     if let Some(path) = out {
         let tmp = path.with_extension("json.tmp");
@@ -388,6 +396,11 @@ pub fn corner(
         "sleep_energy_removed_J_per_s": r.sleep_energy_removed_per_s,
         "sleep_momentum_removed_per_s": r.sleep_momentum_removed_per_s,
         "initial_potential_energy_J": r.initial_potential_energy,
+        "viscosity_alpha": r.viscosity_alpha,
+        "cpu_s": r.cpu_s,
+        "rest_time_s": r.rest_time,
+        "height_sd_last": r.height_sd.last().map(|s| s.1),
+        "height_map_times": r.height_maps.iter().map(|m| m.0).collect::<Vec<_>>(),
     });
     println!("{summary}");
     Ok(())
