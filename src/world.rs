@@ -827,11 +827,13 @@ impl FluidWorld {
                 } else {
                     Vector::Y
                 };
-                let rows = &self.particles.rows;
+                let p = &self.particles;
                 let mut lo = f32::INFINITY;
                 let mut hi = f32::NEG_INFINITY;
                 let mut v_max = 0.0f32;
-                for r in rows {
+                // removed particles wait for the next compaction as dead rows far away: they
+                // must not count (a removal before the first step made the height 1e18 m)
+                for (r, _) in p.rows.iter().zip(&p.state).filter(|(_, s)| **s != DEAD) {
                     let h = r.pos().dot(up);
                     lo = lo.min(h);
                     hi = hi.max(h);

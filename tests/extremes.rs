@@ -663,3 +663,69 @@ fn extreme_no_flicker() {
         );
     }
 }
+
+/// A pool 20 x 20 spacings, 12 deep, in a sampled tank, with the block of 8 x 2 x 8 spacings
+/// below its surface removed (or never added) before the first step, as a coupled body placed
+/// at its waterline removes the water it displaces.
+fn pool_with_hole(remove: bool) -> FluidWorld {
+    let mut world = FluidWorld::builder()
+        .spacing(S)
+        .build()
+        .expect("valid parameters");
+    let inner = Vector::new(20.0, 20.0, 20.0) * S;
+    world
+        .add_box_tank(Vector::ZERO, inner, BoundaryOptions::default())
+        .expect("tank");
+    let hole = |q: Vector| q.y > 10.0 && q.x > 6.0 && q.x < 14.0 && q.z > 6.0 && q.z < 14.0;
+    let mut points = Vec::new();
+    for k in 0..20 {
+        for j in 0..12 {
+            for i in 0..20 {
+                let q = Vector::new(i as f32 + 0.5, j as f32 + 0.5, k as f32 + 0.5);
+                if remove || !hole(q) {
+                    points.push(q * S);
+                }
+            }
+        }
+    }
+    world
+        .add_particles(&points, |_| Vector::ZERO)
+        .expect("water");
+    if remove {
+        let ids: Vec<_> = world
+            .particles()
+            .filter(|p| hole(p.position / S))
+            .map(|p| p.id)
+            .collect();
+        assert_eq!(ids.len(), 128);
+        world.remove_particles(&ids).expect("removal");
+    }
+    world
+}
+
+/// Particles removed before the first step (a body placed at its waterline displaces them when
+/// it is coupled) wait for the compaction as dead rows 1e18 m away; the automatic speed of sound
+/// must not count them. Expectation: the same speed of sound, bit for bit, as the world where
+/// those particles were never added, and a first frame as ordinary as that world's (same
+/// substep count within one, pressures within 1 %). Before the fix the dead rows made the
+/// height 1e18 m: c_s 4e10 m/s, pressures of 1e21 Pa, the frame at the substep cap with
+/// dt 2e-13 s.
+#[test]
+fn extreme_removed_before_first_step() {
+    let mut removed = pool_with_hole(true);
+    let mut never = pool_with_hole(false);
+    let a = removed.step_frame(1.0 / 60.0).expect("frame");
+    let b = never.step_frame(1.0 / 60.0).expect("frame");
+    let (ca, cb) = (removed.speed_of_sound(), never.speed_of_sound());
+    let pmax = |w: &FluidWorld| w.particles().map(|p| p.pressure).fold(0.0f32, f32::max);
+    println!(
+        "c_s {ca:?} / {cb:?}; substeps {} / {}; max pressure {:.1} / {:.1} Pa",
+        a.substeps,
+        b.substeps,
+        pmax(&removed),
+        pmax(&never)
+    );
+    assert_eq!(ca, cb, "speed of sound");
+    assert!(!a.reached_substep_cap && a.substeps.abs_diff(b.substeps) <= 1);
+    assert!((pmax(&removed) / pmax(&never) - 1.0).abs() < 0.01);
+}
