@@ -729,3 +729,51 @@ fn extreme_removed_before_first_step() {
     assert!(!a.reached_substep_cap && a.substeps.abs_diff(b.substeps) <= 1);
     assert!((pmax(&removed) / pmax(&never) - 1.0).abs() < 0.01);
 }
+
+/// A million particles (a block of 100 x 100 x 100 at 1 cm in a tank twice as long), stepping
+/// once. Expectation: the substep succeeds, every particle finite and slower than 1 m/s (from
+/// rest, one substep of gravity and settling pressure), the mean density error of the fresh
+/// lattice (analytic: 0, the lattice is at the rest density) below 1e-4, and the world's arrays within the core's memory budget of 300 bytes
+/// per fluid particle (`FluidWorld::heap_bytes`: particles, neighbour lists, grids and
+/// boundary samples; the process's resident memory is not measured here, the tests share one
+/// process).
+#[test]
+fn extreme_million_particles() {
+    let s = 0.01;
+    let mut world = FluidWorld::builder()
+        .spacing(s)
+        .build()
+        .expect("valid parameters");
+    world
+        .add_box_tank(
+            Vector::ZERO,
+            Vector::new(2.0, 1.2, 1.0),
+            BoundaryOptions::default(),
+        )
+        .expect("tank");
+    world
+        .add_block(Vector::ZERO, Vector::new(1.0, 1.0, 1.0))
+        .expect("block");
+    let n = world.num_particles();
+    assert_eq!(n, 1_000_000);
+    let stats = world.substep(1e-3).expect("one substep");
+    let v_max = world
+        .particles()
+        .map(|p| {
+            assert!(p.position.is_finite() && p.velocity.is_finite());
+            p.velocity.length()
+        })
+        .fold(0.0f32, f32::max);
+    let bytes = world.heap_bytes() as f64 / n as f64;
+    let err = world.density_error();
+    println!(
+        "{n} particles, {} boundary samples: one substep of {:.2e} s, v_max {v_max:.4} m/s, \
+         mean density error {:.2e}, {bytes:.0} B per particle",
+        world.num_boundary_particles(),
+        stats.dt,
+        err.mean
+    );
+    assert!(v_max < 1.0, "v_max {v_max}");
+    assert!(err.mean < 1e-4, "mean density error {}", err.mean);
+    assert!(bytes <= 300.0, "{bytes} B per particle");
+}
