@@ -310,3 +310,82 @@ fn moving_body_wakes_fluid() {
     println!("{asleep0} of {n} asleep before; {checked} particle-frames near the ball checked");
     assert!(checked > 0, "the ball should reach the water");
 }
+
+/// A fixed collider the user moves (Rapier never moves one itself) is re-placed: its samples
+/// and solid follow it, and the fluid it now covers, asleep or not, is pushed out. A cube of
+/// 0.1 m, parentless, is coupled above a settled, sleeping pool, then moved into the water
+/// (its lower 0.11 m under the surface). Expectation: within 0.5 s no particle lies inside the
+/// cube more than half a spacing behind its faces (before the fix the samples stayed above the
+/// water and 65 particles stayed inside), and the boundary object's pose is the new one.
+#[test]
+fn fixed_collider_moved_is_replaced() {
+    use rapier3d::prelude::*;
+    let s = 0.02;
+    let mut fluid = FluidWorld::builder()
+        .spacing(s)
+        .sleep(SleepMode::Adaptive(Default::default()))
+        .build()
+        .unwrap();
+    fluid
+        .add_box_tank(
+            Vector::ZERO,
+            Vector::new(0.3, 0.4, 0.3),
+            BoundaryOptions::default(),
+        )
+        .unwrap();
+    fluid
+        .add_block(Vector::ZERO, Vector::new(0.3, 0.16, 0.3))
+        .unwrap();
+    let mut physics = PhysicsWorld::default();
+    let cube = physics.insert_collider(
+        ColliderBuilder::cuboid(0.05, 0.05, 0.05).translation(Vector::new(0.15, 0.3, 0.15)),
+        None,
+    );
+    let mut coupling = RapierCoupling::new(CouplingMode::Lockstep).couple_only([cube]);
+    let frame = 1.0 / 60.0;
+    // settle: 0.5 s damped, then undamped until the pool sleeps
+    while fluid.time() < 0.5
+        || (fluid.state_counts().asleep < fluid.num_particles() && fluid.time() < 5.0)
+    {
+        coupling
+            .step(&mut fluid, &mut physics, frame, &(), &())
+            .unwrap();
+        if fluid.time() < 0.5 {
+            let v: Vec<_> = fluid.particles().map(|p| (p.id, p.velocity)).collect();
+            for (id, v) in v {
+                fluid.set_velocity(id, v * 0.9).unwrap();
+            }
+        }
+    }
+    let asleep_before = fluid.state_counts().asleep;
+    let to = Vector::new(0.15, 0.1, 0.15);
+    physics.colliders[cube].set_translation(to);
+    let t0 = fluid.time();
+    while fluid.time() < t0 + 0.5 {
+        coupling
+            .step(&mut fluid, &mut physics, frame, &(), &())
+            .unwrap();
+    }
+    let inside = fluid
+        .particles()
+        .filter(|p| {
+            let d = (p.position - to).abs();
+            d.max_element() < 0.05 - 0.5 * s
+        })
+        .count();
+    let h = coupling.boundary_of(cube).unwrap();
+    let placed = fluid.boundary_motion(h).unwrap().pose.translation;
+    println!(
+        "{} of {} particles asleep before the move; after 0.5 s {inside} inside the cube, its \
+         samples at {placed:?}",
+        asleep_before,
+        fluid.num_particles()
+    );
+    assert_eq!(
+        asleep_before,
+        fluid.num_particles(),
+        "the pool sleeps before the move"
+    );
+    assert_eq!(placed, to);
+    assert_eq!(inside, 0, "particles inside the moved cube");
+}

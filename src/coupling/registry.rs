@@ -2,10 +2,12 @@
 //! where their bodies are, and the forces that go back to the bodies.
 
 use super::{CouplingMode, CouplingSelection, FrameStart, RapierCoupling, Raw};
+use crate::ParticleState;
 use crate::boundary::{BoundarySamples, SamplingOptions, Wall, sample_shape};
 use crate::error::{SphError, SphResult};
 use crate::math::{Pose, Vector};
 use crate::world::{BoundaryHandle, BoundaryMotion, BoundaryOptions, FluidWorld, WallHandle};
+use parry3d::bounding_volume::BoundingVolume;
 use rapier3d::dynamics::{RigidBodyHandle, RigidBodySet};
 use rapier3d::geometry::{Collider, ColliderHandle, ColliderSet, TypedShape};
 
@@ -68,6 +70,8 @@ impl RapierCoupling {
                 self.forces.remove(&b.into_raw_parts());
             }
         }
+        // fixed or parentless colliders the user moved (Rapier never moves them itself)
+        self.replace_moved_fixed(fluid, bodies, colliders)?;
         // added
         let mut region = None;
         let mut displaced = 0;
@@ -93,6 +97,76 @@ impl RapierCoupling {
             self.coupled.insert(h.into_raw_parts(), entry);
         }
         Ok(displaced)
+    }
+
+    /// Re-places the samples (or the wall-weight wall) of every coupled collider without a
+    /// moving body, fixed or parentless, whose pose differs from where it was placed: Rapier
+    /// never moves such a collider, but a user may (`Collider::set_position`, or the fixed
+    /// body's `set_position`). The fluid near the old place and near the new one is woken, so
+    /// that water left behind falls and water the collider now covers is pushed out by its
+    /// solid.
+    fn replace_moved_fixed(
+        &mut self,
+        fluid: &mut FluidWorld,
+        bodies: &RigidBodySet,
+        colliders: &ColliderSet,
+    ) -> SphResult<()> {
+        for (h, c) in self.coupled.iter_mut() {
+            let fixed = c
+                .body
+                .is_none_or(|b| bodies.get(b).is_none_or(|rb| rb.is_fixed()));
+            let Some(col) = colliders.get(ColliderHandle::from_raw_parts(h.0, h.1)) else {
+                continue;
+            };
+            if !fixed {
+                continue;
+            }
+            let key = pose_key(col.position());
+            match c.placed {
+                None => c.placed = Some(key),
+                Some(k) if k == key => {}
+                Some(_) => {
+                    c.placed = Some(key);
+                    let pose = fluid.pose_to_local(col.position());
+                    if let Some(w) = c.wall {
+                        if let TypedShape::Cuboid(cuboid) = col.shape().as_typed_shape() {
+                            fluid.remove_wall(w)?;
+                            c.wall = Some(fluid.add_wall(Wall::Cuboid {
+                                pose,
+                                half_extents: cuboid.half_extents,
+                            })?);
+                        }
+                        continue;
+                    }
+                    fluid.wake_near_boundary(c.boundary)?;
+                    fluid.set_boundary_motion(
+                        c.boundary,
+                        BoundaryMotion {
+                            pose,
+                            linvel: Vector::ZERO,
+                            angvel: Vector::ZERO,
+                            center_of_mass: pose.translation,
+                        },
+                    )?;
+                    fluid.wake_near_boundary(c.boundary)?;
+                    // and every particle the collider now covers, however deep (its solid
+                    // pushes out only the particles that move)
+                    let support = fluid.kernel().support();
+                    let aabb = col.shape().compute_aabb(&pose).loosened(support);
+                    let inside: Vec<_> = fluid
+                        .particles()
+                        .filter(|p| {
+                            p.state != ParticleState::Awake && aabb.contains_local_point(p.position)
+                        })
+                        .map(|p| (p.id, p.velocity))
+                        .collect();
+                    for (id, v) in inside {
+                        fluid.set_velocity(id, v)?;
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 
     fn selects(&self, _h: ColliderHandle, c: &Collider) -> bool {
@@ -136,7 +210,7 @@ impl RapierCoupling {
                 measured: false,
                 wall: Some(wall),
                 resting: false,
-                placed: None,
+                placed: Some(pose_key(c.position())),
             });
         }
         let mut opts = SamplingOptions::new(spacing);
@@ -191,7 +265,8 @@ impl RapierCoupling {
             measured,
             wall: None,
             resting: false,
-            placed: None,
+            // a fixed collider's pose as registered, to tell when a user moves it
+            placed: fixed.then(|| pose_key(c.position())),
         })
     }
 
@@ -216,8 +291,7 @@ impl RapierCoupling {
                 continue;
             }
             let pose = *col.position();
-            let (t, r) = (pose.translation, pose.rotation);
-            let key = [t.x, t.y, t.z, r.x, r.y, r.z, r.w];
+            let key = pose_key(&pose);
             let still = rb.is_sleeping()
                 || (rb.linvel() == Vector::ZERO
                     && rb.angvel() == Vector::ZERO
@@ -359,6 +433,12 @@ fn check_added_mass(
             rb.mass()
         ),
     ))
+}
+
+/// A pose as the key that tells whether a collider moved: translation, rotation `xyzw`.
+fn pose_key(pose: &Pose) -> [f32; 7] {
+    let (t, r) = (pose.translation, pose.rotation);
+    [t.x, t.y, t.z, r.x, r.y, r.z, r.w]
 }
 
 /// The fluid's bounding box grown by half its largest side and four spacings; `None` without
