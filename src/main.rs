@@ -93,6 +93,14 @@ enum Command {
         /// Adaptive sleeping: sleep speed in sqrt(g spacing) (default 0.6).
         #[arg(long)]
         sleep_speed: Option<f32>,
+        /// Adaptive sleeping: pressure change that wakes a particle, in rho0 g spacing
+        /// (default 3.0).
+        #[arg(long)]
+        pressure_change: Option<f32>,
+        /// harbor: stop after the sleeping run (no sleeping-off reference runs, no error or
+        /// CPU ratio).
+        #[arg(long)]
+        sleeping_only: bool,
         /// corner-dam-break: simulated seconds; harbor: the longest the sleeping run may take
         /// to sleep again after the ball's release.
         #[arg(long, default_value_t = 6.0)]
@@ -237,6 +245,8 @@ fn main() -> ExitCode {
             sleep,
             wake_speed,
             sleep_speed,
+            pressure_change,
+            sleeping_only,
             until,
             jitter,
             viscosity_alpha,
@@ -261,6 +271,20 @@ fn main() -> ExitCode {
                 },
                 ..SolverParams::default()
             };
+            // the harbour always has a sleeping run: adaptive unless paper is asked for
+            let sleep = if scene == "harbor" && sleep == "off" {
+                "adaptive".to_string()
+            } else {
+                sleep
+            };
+            let adaptive_arg = [
+                (wake_speed.is_some(), "--wake-speed"),
+                (sleep_speed.is_some(), "--sleep-speed"),
+                (pressure_change.is_some(), "--pressure-change"),
+            ]
+            .iter()
+            .find_map(|(given, arg)| given.then_some(*arg));
+            let sleep_kind = sleep.clone();
             let sleep = match sleep.as_str() {
                 "paper" => SleepMode::Paper(Default::default()),
                 "adaptive" => {
@@ -270,6 +294,9 @@ fn main() -> ExitCode {
                     }
                     if let Some(v) = sleep_speed {
                         a.sleep_speed = v;
+                    }
+                    if let Some(v) = pressure_change {
+                        a.pressure_change = v;
                     }
                     SleepMode::Adaptive(a)
                 }
@@ -281,6 +308,8 @@ fn main() -> ExitCode {
             });
             if let Err(e) = sleep.validate() {
                 Err(e.into())
+            } else if let Some(arg) = adaptive_arg.filter(|_| sleep_kind != "adaptive") {
+                Err(format!("{arg} applies to --sleep adaptive only, not {sleep_kind}").into())
             } else if active.is_some() && scene != "partly-active" {
                 Err(format!("--active applies to --scene partly-active only, not {scene}").into())
             } else if scene != "corner-dam-break"
@@ -293,17 +322,17 @@ fn main() -> ExitCode {
                 .find_map(|(given, arg)| given.then_some(*arg))
             {
                 Err(format!("{arg} applies to --scene corner-dam-break only, not {scene}").into())
+            } else if sleeping_only && scene != "harbor" {
+                Err(format!("--sleeping-only applies to --scene harbor only, not {scene}").into())
             } else if scene == "harbor" {
                 cli::harbor::harbor(&cli::harbor::HarborOptions {
                     particles,
-                    sleep: match sleep {
-                        SleepMode::Off => SleepMode::Adaptive(Default::default()),
-                        s => s,
-                    },
+                    sleep,
                     solver,
                     cap_s: until,
                     threads: rayon::current_num_threads(),
                     out,
+                    sleeping_only,
                 })
             } else if scene == "corner-dam-break" {
                 let extras = cli::corner::CornerExtras {

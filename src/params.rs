@@ -555,8 +555,11 @@ pub struct AdaptiveSleep {
     /// An Awake particle counts as slow only while its acceleration (the net of pressure,
     /// viscosity, boundary and gravity: zero at rest) is below this many `g`, so that fluid
     /// momentarily still in a compression wave (after an impact) does not fall asleep
-    /// compressed and freeze the excess pressure. `f32::MAX` turns this test off (the
-    /// criteria as they were before it, which let sloshing water sleep sooner).
+    /// compressed and freeze the excess pressure. A particle with fewer than four fluid
+    /// neighbours within the support is exempt (a splash droplet has no compression to freeze,
+    /// and on a free-slip wall it bounces on the wall's pressure for ever, so it would never
+    /// sleep). `f32::MAX` turns this test off (the criteria as they were before it, which let sloshing water sleep
+    /// sooner).
     pub sleep_acceleration: f32,
     /// An Awake particle at least this fast (in `sqrt(g spacing)`) makes its neighbours Awake.
     pub flood_speed: f32,

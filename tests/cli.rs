@@ -784,6 +784,50 @@ fn cli_bench_harbor_scenes() {
         .clone();
     assert_eq!(last["woken_fraction"], 1.0, "{last}");
     assert_eq!(last["awake_bodies"], 21, "{last}");
+
+    // --sleeping-only: the sleeping run alone (adaptive, with a threshold given), no
+    // reference runs and no comparison
+    let o = run(
+        &[
+            "bench",
+            "--scene",
+            "harbor",
+            "--particles",
+            "3000",
+            "--until",
+            "0.1",
+            "--threads",
+            "1",
+            "--sleep",
+            "adaptive",
+            "--pressure-change",
+            "30",
+            "--sleeping-only",
+        ],
+        tmp.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    let s: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
+    assert!(
+        s["cpu_sleeping_s"].as_f64().is_some_and(|v| v > 0.0),
+        "{out}"
+    );
+    assert!(s["cpu_ratio"].is_null() && s["error"].is_null(), "{out}");
+    assert!(stderr(&o).contains("pressure_change 30"), "{}", stderr(&o));
+
+    // adaptive thresholds with another mode, and --sleeping-only for another scene, are
+    // refused naming the argument
+    let o = run(
+        &["bench", "--sleep", "paper", "--pressure-change", "3"],
+        tmp.path(),
+    );
+    assert_user_error(&o, &["--pressure-change", "adaptive"]);
+    let o = run(
+        &["bench", "--scene", "settled-pool", "--sleeping-only"],
+        tmp.path(),
+    );
+    assert_user_error(&o, &["--sleeping-only", "harbor"]);
 }
 
 /// The partly active pool at a tiny size (2,940 particles, a quarter stirred): the benchmark

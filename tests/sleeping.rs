@@ -821,3 +821,69 @@ fn paper_mode_sleeps_at_walls() {
         top_awake.1
     );
 }
+
+/// Splash droplets (one particle, and a pair side by side) resting on a tank's floor fall
+/// asleep with the adaptive criteria. With no more than a neighbour and a free-slip wall
+/// (no friction, so no viscosity between them and the wall's samples) nothing damps their
+/// common bounce on the wall's pressure: they oscillate for ever at up to 0.3 m/s with an
+/// acceleration far above `sleep_acceleration`, which kept them Awake (and a world with one
+/// never slept as a whole: the harbour, docs/sleeping.md). The acceleration test is for
+/// compressed fluid; a droplet of fewer than four neighbours is exempt from it and sleeps on
+/// its speed alone.
+#[test]
+fn droplets_on_floor_sleep() {
+    let spacing = 0.02;
+    let mut world = FluidWorld::builder()
+        .spacing(spacing)
+        .sleep(SleepMode::Adaptive(AdaptiveSleep::default()))
+        .speed_of_sound(SpeedOfSound::Fixed(10.0))
+        .build()
+        .expect("valid parameters");
+    world
+        .add_box_tank(
+            Vector::ZERO,
+            Vector::new(0.4, 0.4, 0.4),
+            BoundaryOptions::default(),
+        )
+        .expect("tank");
+    let y = 0.5 * spacing;
+    let ids: Vec<ParticleId> = world
+        .add_particles(
+            &[
+                Vector::new(0.1, y, 0.1),
+                Vector::new(0.3, y, 0.3),
+                Vector::new(0.3 + spacing, y, 0.3),
+            ],
+            |_| Vector::ZERO,
+        )
+        .expect("three particles")
+        .collect();
+    let mut asleep_at = [None; 3];
+    while world.time() < 2.0 {
+        world.substep(1.0).expect("step");
+        for (k, id) in ids.iter().enumerate() {
+            let p = world.particle(*id).expect("live");
+            assert!(
+                p.position.y > -0.5 * spacing,
+                "droplet particle {k} went through the floor: {:?}",
+                p.position
+            );
+            if p.state == ParticleState::Asleep && asleep_at[k].is_none() {
+                asleep_at[k] = Some(world.time());
+            }
+        }
+    }
+    for (k, id) in ids.iter().enumerate() {
+        let p = world.particle(*id).expect("live");
+        println!(
+            "droplet particle {k}: asleep from {:?} s, at the end {:?} at {:?}",
+            asleep_at[k], p.state, p.position
+        );
+        assert_eq!(
+            p.state,
+            ParticleState::Asleep,
+            "{k}: still {:?} after 2 s",
+            p.state
+        );
+    }
+}

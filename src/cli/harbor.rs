@@ -821,6 +821,14 @@ pub struct HarborResult {
     pub cap_s: f64,
     /// The sleeping run.
     pub sleeping: EventRun,
+    /// The sleeping-off runs and the comparison (absent with `--sleeping-only`).
+    #[serde(flatten)]
+    pub reference: Option<Reference>,
+}
+
+/// The same event with sleeping off, and the sleeping run judged against it.
+#[derive(Debug, Clone, Serialize)]
+pub struct Reference {
     /// The same event from the same settled state with sleeping off, as long as the sleeping
     /// run.
     pub off: EventRun,
@@ -856,6 +864,8 @@ pub struct HarborOptions {
     pub threads: usize,
     /// Also write the whole result as JSON here.
     pub out: Option<PathBuf>,
+    /// Stop after the sleeping run: no sleeping-off runs, no comparison.
+    pub sleeping_only: bool,
 }
 
 type BoxError = Box<dyn std::error::Error + Send + Sync>;
@@ -875,10 +885,11 @@ fn run_harbor(opts: &HarborOptions) -> Result<HarborResult, BoxError> {
     let threads = opts.threads.max(1);
     let mut h = Harbour::build(layout, opts.sleep, opts.solver, Some(pool(threads)?))?;
     eprintln!(
-        "harbor: {} particles, spacing {:.4} m, {} boxes; settling",
+        "harbor: {} particles, spacing {:.4} m, {} boxes, sleeping {}; settling",
         h.fluid.num_particles(),
         layout.spacing,
-        h.boxes.len()
+        h.boxes.len(),
+        super::sleep_text(&opts.sleep)
     );
     let settled = settle(&mut h)?;
     eprintln!(
@@ -900,6 +911,21 @@ fn run_harbor(opts: &HarborOptions) -> Result<HarborResult, BoxError> {
     let boxes = h.boxes.clone();
     drop(h);
 
+    let result = |reference| HarborResult {
+        layout,
+        particles,
+        boundary_particles,
+        boxes: boxes.len(),
+        speed_of_sound,
+        simd,
+        settle: settled.clone(),
+        cap_s: opts.cap_s,
+        sleeping: sleeping.clone(),
+        reference,
+    };
+    if opts.sleeping_only {
+        return Ok(result(None));
+    }
     let duration = sleeping.simulated_s;
     let off_run = |jitter: f32, threads: usize| -> Result<EventRun, BoxError> {
         let mut w = Harbour::from_state(
@@ -930,24 +956,15 @@ fn run_harbor(opts: &HarborOptions) -> Result<HarborResult, BoxError> {
         (off_run(0.0, threads)?, off_run(JITTER, threads)?)
     };
     let s = layout.spacing;
-    Ok(HarborResult {
-        layout,
-        particles,
-        boundary_particles,
-        boxes: boxes.len(),
-        speed_of_sound,
-        simd,
-        settle: settled,
-        cap_s: opts.cap_s,
+    Ok(result(Some(Reference {
         cpu_ratio: off.cpu_s / sleeping.cpu_s,
         cpu_ratio_jitter: off_jitter.cpu_s / sleeping.cpu_s,
         error: Difference::between(&sleeping, &off, s),
         spread: Difference::between(&off_jitter, &off, s),
-        sleeping,
         off,
         off_jitter,
         off_runs_concurrent: concurrent,
-    })
+    })))
 }
 
 /// `sleepy-sph bench --scene harbor`: runs [`run_harbor`], writes the whole result to `--out`
@@ -976,7 +993,7 @@ pub fn harbor(opts: &HarborOptions) -> CliResult {
         .iter()
         .map(|s| s.woken_fraction)
         .fold(0.0, f64::max);
-    let summary = serde_json::json!({
+    let mut summary = serde_json::json!({
         "scene": "harbor",
         "sleep": r.sleeping.sleep,
         "particles": r.particles,
@@ -988,16 +1005,28 @@ pub fn harbor(opts: &HarborOptions) -> CliResult {
         "event_s": r.sleeping.simulated_s,
         "woken_fraction_max": woken_max,
         "cpu_sleeping_s": r.sleeping.cpu_s,
-        "cpu_off_s": r.off.cpu_s,
-        "cpu_off_jitter_s": r.off_jitter.cpu_s,
-        "cpu_ratio": r.cpu_ratio,
-        "cpu_ratio_jitter": r.cpu_ratio_jitter,
-        "escaped": [r.settle.escaped, r.sleeping.escaped, r.off.escaped, r.off_jitter.escaped],
         "threads": r.sleeping.threads,
-        "off_runs_concurrent": r.off_runs_concurrent,
-        "error": r.error,
-        "spread": r.spread,
     });
+    if let Some(f) = &r.reference {
+        let extra = serde_json::json!({
+            "cpu_off_s": f.off.cpu_s,
+            "cpu_off_jitter_s": f.off_jitter.cpu_s,
+            "cpu_ratio": f.cpu_ratio,
+            "cpu_ratio_jitter": f.cpu_ratio_jitter,
+            "escaped": [r.settle.escaped, r.sleeping.escaped, f.off.escaped, f.off_jitter.escaped],
+            "off_runs_concurrent": f.off_runs_concurrent,
+            "error": f.error,
+            "spread": f.spread,
+        });
+        if let (Some(m), serde_json::Value::Object(e)) = (summary.as_object_mut(), extra) {
+            m.extend(e);
+        }
+    } else if let Some(m) = summary.as_object_mut() {
+        m.insert(
+            "escaped".into(),
+            serde_json::json!([r.settle.escaped, r.sleeping.escaped]),
+        );
+    }
     println!("{summary}");
     Ok(())
 }

@@ -129,7 +129,7 @@ fn check_memory(scene: &Scene) -> CliResult {
     Ok(())
 }
 
-fn sleep_text(s: &SleepMode) -> String {
+pub(crate) fn sleep_text(s: &SleepMode) -> String {
     match s {
         SleepMode::Off => "off".to_string(),
         SleepMode::Paper(p) => format!(

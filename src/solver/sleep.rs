@@ -121,9 +121,10 @@ pub(crate) fn classify(
         let timer = super::scatter::Scatter::new(&mut p.sleep.timer);
         any_flood = active
             .par_chunks(CHUNK)
-            .map(|ids| {
+            .enumerate()
+            .map(|(c, ids)| {
                 let mut any_flood = false;
-                for &i in ids {
+                for (k, &i) in ids.iter().enumerate() {
                     let i = i as usize;
                     let st = state[i];
                     if st > INTER {
@@ -146,9 +147,12 @@ pub(crate) fn classify(
                                 // SAFETY: `active` names each slot once.
                                 let tm = unsafe { timer.get(i) };
                                 // not slow while the forces on it are out of balance
+                                // (a droplet of a few particles has no compression to
+                                // freeze: spray bouncing on a wall's pressure, undamped)
                                 let pushed = acc[i].length_squared()
                                     >= (t.sleep_acceleration * sc.g)
-                                        * (t.sleep_acceleration * sc.g);
+                                        * (t.sleep_acceleration * sc.g)
+                                    && !is_droplet(lists, c * CHUNK + k, i, rows, sc);
                                 if speed >= t.wake_speed || pushed {
                                     *tm = 0.0;
                                 } else if speed < t.sleep_speed {
@@ -421,4 +425,34 @@ pub(crate) fn lists_reach_outside(
             });
         }
     });
+}
+
+/// A particle with fewer fluid neighbours than this within the support belongs to a droplet
+/// of at most this many particles (spray), exempt from the adaptive force-balance test.
+pub(crate) const DROPLET_NEIGHBOURS: usize = 4;
+
+/// Whether the active entry at position `pos` (slot `i`) has fewer than
+/// [`DROPLET_NEIGHBOURS`] live fluid neighbours within the support radius: a splash droplet of a
+/// few particles. Every particle of such a droplet touches the wall it landed on, so the
+/// pairwise artificial viscosity cannot damp their common bounce on the wall's pressure (a
+/// free-slip wall has no viscosity of its own): it would bounce, and stay Awake, for ever.
+fn is_droplet(
+    lists: &NeighborLists,
+    pos: usize,
+    i: usize,
+    rows: &[crate::fluid::Row],
+    sc: Scales,
+) -> bool {
+    let x = rows[i].pos();
+    lists
+        .of(pos)
+        .0
+        .iter()
+        .filter(|&&j| {
+            let j = j as usize;
+            j != i && (rows[j].pos() - x).length_squared() < sc.support2
+        })
+        .take(DROPLET_NEIGHBOURS)
+        .count()
+        < DROPLET_NEIGHBOURS
 }
