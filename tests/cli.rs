@@ -732,20 +732,21 @@ fn cli_bench_harbor_scenes() {
     assert!(r["sleeping_bodies"].as_u64().is_some(), "{out}");
 
     let file = tmp.path().join("harbor.json");
+    let harbor = [
+        "bench",
+        "--scene",
+        "harbor",
+        "--particles",
+        "3000",
+        "--threads",
+        "1",
+    ];
     let o = run(
         &[
-            "bench",
-            "--scene",
-            "harbor",
-            "--particles",
-            "3000",
-            "--until",
-            "0.2",
-            "--threads",
-            "1",
-            "--out",
-            file.to_str().unwrap(),
-        ],
+            &harbor[..],
+            &["--until", "0.2", "--out", file.to_str().unwrap()],
+        ]
+        .concat(),
         tmp.path(),
     );
     assert!(o.status.success(), "{}", stderr(&o));
@@ -789,21 +790,18 @@ fn cli_bench_harbor_scenes() {
     // reference runs and no comparison
     let o = run(
         &[
-            "bench",
-            "--scene",
-            "harbor",
-            "--particles",
-            "3000",
-            "--until",
-            "0.1",
-            "--threads",
-            "1",
-            "--sleep",
-            "adaptive",
-            "--pressure-change",
-            "30",
-            "--sleeping-only",
-        ],
+            &harbor[..],
+            &[
+                "--until",
+                "0.1",
+                "--sleep",
+                "adaptive",
+                "--pressure-change",
+                "30",
+                "--sleeping-only",
+            ],
+        ]
+        .concat(),
         tmp.path(),
     );
     assert!(o.status.success(), "{}", stderr(&o));
