@@ -87,7 +87,15 @@ pub(crate) struct SleepData {
     pub d_ref: Vec<f32>,
     /// Distance to the neighbours' mass centre, from the last density pass.
     pub d: Vec<f32>,
+    /// Fluid neighbours within the support at the last density pass, saturated at
+    /// [`UNCOUNTED`] (which it also is before the first): the splash-droplet test of the
+    /// adaptive criteria reads it, so the classification never walks a neighbour list for it.
+    pub neighbours: Vec<u8>,
 }
+
+/// [`SleepData::neighbours`] of a particle the density pass has not counted yet (or with
+/// at least this many neighbours).
+pub(crate) const UNCOUNTED: u8 = u8::MAX;
 
 impl SleepData {
     fn push(&mut self) {
@@ -95,6 +103,7 @@ impl SleepData {
         self.p_ref.push(0.0);
         self.d_ref.push(0.0);
         self.d.push(0.0);
+        self.neighbours.push(UNCOUNTED);
     }
     fn is_on(&self) -> bool {
         !self.d.is_empty() || !self.timer.is_empty()
@@ -137,6 +146,7 @@ impl FluidParticles {
             self.sleep.p_ref = vec![0.0; n];
             self.sleep.d_ref = vec![0.0; n];
             self.sleep.d = vec![0.0; n];
+            self.sleep.neighbours = vec![UNCOUNTED; n];
         }
     }
 
@@ -187,18 +197,20 @@ impl FluidParticles {
                 self.sleep.p_ref[i],
                 self.sleep.d_ref[i],
                 self.sleep.d[i],
+                self.sleep.neighbours[i],
             )
         });
         self.push_slot(row, acc, d, p, id, st);
         if let Some(m) = md {
             *self.mean_dist.last_mut().unwrap() = m;
         }
-        if let Some((t, pr, dr, dd)) = sl {
+        if let Some((t, pr, dr, dd, nb)) = sl {
             let k = self.len() - 1;
             self.sleep.timer[k] = t;
             self.sleep.p_ref[k] = pr;
             self.sleep.d_ref[k] = dr;
             self.sleep.d[k] = dd;
+            self.sleep.neighbours[k] = nb;
         }
     }
 
@@ -275,6 +287,7 @@ impl FluidParticles {
             self.sleep.p_ref.swap(a, b);
             self.sleep.d_ref.swap(a, b);
             self.sleep.d.swap(a, b);
+            self.sleep.neighbours.swap(a, b);
         }
     }
 
@@ -295,6 +308,7 @@ impl FluidParticles {
             self.sleep.p_ref.truncate(len);
             self.sleep.d_ref.truncate(len);
             self.sleep.d.truncate(len);
+            self.sleep.neighbours.truncate(len);
         }
     }
 
@@ -304,6 +318,7 @@ impl FluidParticles {
             + self.acc.capacity() * 12
             + self.state.capacity()
             + self.flags.capacity()
+            + self.sleep.neighbours.capacity()
             + (self.density.capacity()
                 + self.pressure.capacity()
                 + self.mean_dist.capacity()

@@ -98,6 +98,21 @@ fn runner_runs_emitters_drains_and_motions() {
         let r = runner.step_frame().expect("step");
         assert_eq!(runner.frame(), k);
         assert!(r.substeps > 0);
+        // the first substep of the run builds the lists, and no frame rebuilds more than it steps
+        assert!(r.neighbor_rebuilds >= 1 && r.neighbor_rebuilds <= r.substeps);
+        // each stage's time is part of the frame's
+        let stages = r.neighbors_s
+            + r.density_s
+            + r.forces_s
+            + r.integrate_s
+            + r.classify_s
+            + r.solids_s
+            + r.other_s;
+        assert!(
+            stages <= r.frame_wall_s * (1.0 + 1e-9) + 1e-9,
+            "{stages} > {}",
+            r.frame_wall_s
+        );
         if k == 1 {
             assert_eq!(r.drained, 8);
         }
@@ -124,7 +139,7 @@ fn runner_runs_emitters_drains_and_motions() {
 }
 
 /// Columns of `stats.csv` that hold wall times (which differ between runs).
-const WALL_COLUMNS: [&str; 7] = [
+const WALL_COLUMNS: [&str; 9] = [
     "step_time_s",
     "frame_wall_s",
     "neighbors_s",
@@ -132,6 +147,8 @@ const WALL_COLUMNS: [&str; 7] = [
     "forces_s",
     "integrate_s",
     "other_s",
+    "classify_s",
+    "solids_s",
 ];
 
 /// `stats.csv` without the wall-time columns.

@@ -112,6 +112,9 @@ pub(crate) struct BenchResult {
     pub(crate) neighbor_search_fraction: f64,
     /// Share of the timed steps that rebuilt the neighbour lists.
     pub(crate) neighbor_rebuild_fraction: f64,
+    /// Wall seconds of each stage of the substep, summed over the timed steps (where the
+    /// time goes: docs/performance.md).
+    pub(crate) stage_s: StageTimes,
     /// Peak resident memory / fluid particles.
     pub(crate) bytes_per_particle: f64,
     /// Bytes of the world's own arrays / fluid particles.
@@ -277,6 +280,7 @@ impl BenchResult {
             neighbors_mean: world.mean_neighbor_count(),
             neighbor_search_fraction: t.times.neighbors / t.times.total(),
             neighbor_rebuild_fraction: t.rebuilds as f64 / steps,
+            stage_s: t.times,
             bytes_per_particle: peak_rss_bytes() as f64 / n as f64,
             heap_bytes_per_particle: world.heap_bytes() as f64 / n as f64,
             density_error_mean: em,

@@ -118,13 +118,13 @@ pub(crate) fn classify(
         let d = &p.sleep.d;
         let p_ref = &p.sleep.p_ref;
         let d_ref = &p.sleep.d_ref;
+        let neighbours = &p.sleep.neighbours;
         let timer = super::scatter::Scatter::new(&mut p.sleep.timer);
         any_flood = active
             .par_chunks(CHUNK)
-            .enumerate()
-            .map(|(c, ids)| {
+            .map(|ids| {
                 let mut any_flood = false;
-                for (k, &i) in ids.iter().enumerate() {
+                for &i in ids {
                     let i = i as usize;
                     let st = state[i];
                     if st > INTER {
@@ -149,11 +149,14 @@ pub(crate) fn classify(
                                 // not slow while the forces on it are out of balance
                                 // (a droplet of a few particles has no compression to
                                 // freeze: spray bouncing on a wall's pressure, undamped)
-                                let pushed = acc[i].length_squared()
-                                    >= (t.sleep_acceleration * sc.g)
-                                        * (t.sleep_acceleration * sc.g)
-                                    && !is_droplet(lists, c * CHUNK + k, i, rows, sc);
-                                if speed >= t.wake_speed || pushed {
+                                // (evaluated only below the wake speed, where it matters)
+                                let pushed = || {
+                                    acc[i].length_squared()
+                                        >= (t.sleep_acceleration * sc.g)
+                                            * (t.sleep_acceleration * sc.g)
+                                        && !is_droplet(neighbours, i)
+                                };
+                                if speed >= t.wake_speed || pushed() {
                                     *tm = 0.0;
                                 } else if speed < t.sleep_speed {
                                     *tm += dt;
@@ -431,28 +434,15 @@ pub(crate) fn lists_reach_outside(
 /// of at most this many particles (spray), exempt from the adaptive force-balance test.
 pub(crate) const DROPLET_NEIGHBOURS: usize = 4;
 
-/// Whether the active entry at position `pos` (slot `i`) has fewer than
-/// [`DROPLET_NEIGHBOURS`] live fluid neighbours within the support radius: a splash droplet of a
-/// few particles. Every particle of such a droplet touches the wall it landed on, so the
-/// pairwise artificial viscosity cannot damp their common bounce on the wall's pressure (a
-/// free-slip wall has no viscosity of its own): it would bounce, and stay Awake, for ever.
-fn is_droplet(
-    lists: &NeighborLists,
-    pos: usize,
-    i: usize,
-    rows: &[crate::fluid::Row],
-    sc: Scales,
-) -> bool {
-    let x = rows[i].pos();
-    lists
-        .of(pos)
-        .0
-        .iter()
-        .filter(|&&j| {
-            let j = j as usize;
-            j != i && (rows[j].pos() - x).length_squared() < sc.support2
-        })
-        .take(DROPLET_NEIGHBOURS)
-        .count()
-        < DROPLET_NEIGHBOURS
+/// Whether slot `i` had fewer than [`DROPLET_NEIGHBOURS`] live fluid neighbours within the
+/// support radius at the last density pass ([`crate::fluid::SleepData::neighbours`]): a
+/// splash droplet of a few particles. Every particle of such a droplet touches the wall it
+/// landed on, so the pairwise artificial viscosity cannot damp their common bounce on the
+/// wall's pressure (a free-slip wall has no viscosity of its own): it would bounce, and stay
+/// Awake, for ever. The count comes from the density pass, which walks the list anyway:
+/// walking it again here for every slow, pushed particle cost 5 % of the default scene's
+/// time (docs/performance.md).
+#[inline(always)]
+fn is_droplet(neighbours: &[u8], i: usize) -> bool {
+    (neighbours[i] as usize) < DROPLET_NEIGHBOURS
 }

@@ -53,6 +53,8 @@ pub(crate) struct DensityOut<'a> {
     pub centroid_dist: &'a mut [f32],
     /// Reference distance of stopped particles (set where NaN, adaptive mode).
     pub centroid_ref: &'a mut [f32],
+    /// Fluid neighbours within the support, saturated (written when not empty: sleeping on).
+    pub neighbours: &'a mut [u8],
 }
 
 /// Density (eq 2 with Akinci boundary terms) and pressure (eq 3) of every particle of `active`
@@ -77,6 +79,8 @@ pub(crate) fn density_pass(
     let mdist = Scatter::new(out.mean_dist);
     let cdist = Scatter::new(out.centroid_dist);
     let dref = Scatter::new(out.centroid_ref);
+    let want_count = !out.neighbours.is_empty();
+    let nbrs = Scatter::new(out.neighbours);
     let mass = eqs.mass;
     active.par_chunks(CHUNK).enumerate().for_each(|(c, ids)| {
         for (k, &i) in ids.iter().enumerate() {
@@ -92,8 +96,14 @@ pub(crate) fn density_pass(
                     every_member || state[i] != crate::fluid::ParticleState::Awake as u8
                 }
             };
-            let want_extra = want_md || want_c;
-            let s = simd::density_sums(eqs, rows, brows, fl, bl, p, want_extra);
+            let extra = if want_md || want_c {
+                simd::Extra::All
+            } else if want_count {
+                simd::Extra::Count
+            } else {
+                simd::Extra::None
+            };
+            let s = simd::density_sums(eqs, rows, brows, fl, bl, p, extra);
             let mut rho = mass * w0 + mass * s.wf + s.wb;
             if !walls.is_empty() {
                 rho += walls.density(p);
@@ -102,6 +112,9 @@ pub(crate) fn density_pass(
             unsafe {
                 dens.write(i, rho);
                 pres.write(i, eqs.pressure(rho));
+                if want_count {
+                    nbrs.write(i, s.count.min(crate::fluid::UNCOUNTED as u32) as u8);
+                }
                 if want_md {
                     let md = if s.count > 0 {
                         s.sum_r / s.count as f32

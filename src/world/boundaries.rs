@@ -65,6 +65,9 @@ pub(super) struct BoundaryObject {
     /// Largest speed of its samples as last placed, m/s (a conveyor's surface speed stays in
     /// the time step's CFL condition for as long as it runs, not only for the first substep).
     pub speed: f32,
+    /// How far its samples have moved since the boundary rows were last rebuilt, at most, m
+    /// (the sum of each placement's largest displacement).
+    pub drift: f32,
 }
 
 impl FluidWorld {
@@ -109,6 +112,7 @@ impl FluidWorld {
             force: BoundaryForce::default(),
             solid: None,
             speed: 0.0,
+            drift: 0.0,
         }));
         self.boundary.dirty = true;
         self.active.lists_valid = false;
@@ -174,11 +178,14 @@ impl FluidWorld {
             row.set_pos(x);
             row.set_vel(v);
         }
-        self.boundary.drift += moved2.sqrt();
+        // the boundary's drift is the largest of its objects' own: each sample moves with one
+        // object (summing the objects' drifts would rebuild the lists as many times sooner as
+        // there are moving objects)
+        let b = self.boundary.objects[handle.index()].as_mut().unwrap();
+        b.speed = v2.sqrt();
+        b.drift += moved2.sqrt();
+        self.boundary.drift = self.boundary.drift.max(b.drift);
         self.boundary.v_max = self.boundary.v_max.max(v2.sqrt());
-        if let Some(b) = self.boundary.objects[handle.index()].as_mut() {
-            b.speed = v2.sqrt();
-        }
         if moved2 > 0.0 {
             // sleeping fluid that pressed on it must feel that it moved
             self.wake_resting_on(handle.index() as u32);
@@ -337,6 +344,9 @@ impl FluidWorld {
         self.boundary.n_measured = self.boundary.measure.iter().filter(|&&m| m).count();
         self.boundary.v_max = v2.sqrt();
         self.boundary.drift = 0.0;
+        for b in self.boundary.objects.iter_mut().flatten() {
+            b.drift = 0.0;
+        }
         self.boundary.dirty = false;
     }
 

@@ -50,6 +50,10 @@ pub struct FluidSnapshot {
     sleep_p_ref: Vec<u32>,
     sleep_d_ref: Vec<u32>,
     sleep_d: Vec<u32>,
+    /// Fluid neighbours counted by the last density pass (empty in snapshots written before
+    /// the count was kept: then uncounted).
+    #[serde(default)]
+    sleep_neighbours: Vec<u8>,
     /// Slots of the ids `id_base..`, [`crate::fluid::NO_INDEX`] for removed particles.
     index_of_id: Vec<u32>,
     /// The lowest id `index_of_id` starts at (0 in snapshots written before ids were windowed).
@@ -114,6 +118,7 @@ impl FluidWorld {
             sleep_p_ref: bits(&p.sleep.p_ref),
             sleep_d_ref: bits(&p.sleep.d_ref),
             sleep_d: bits(&p.sleep.d),
+            sleep_neighbours: p.sleep.neighbours.clone(),
             index_of_id: p.index_of_id.parts().1.to_vec(),
             id_base: p.index_of_id.parts().0,
             active: self.active.slots.clone(),
@@ -247,6 +252,11 @@ impl FluidWorld {
         p.sleep.p_ref = floats(&s.sleep_p_ref);
         p.sleep.d_ref = floats(&s.sleep_d_ref);
         p.sleep.d = floats(&s.sleep_d);
+        p.sleep.neighbours = if s.sleep_neighbours.len() == p.sleep.d.len() {
+            s.sleep_neighbours.clone()
+        } else {
+            vec![crate::fluid::UNCOUNTED; p.sleep.d.len()]
+        };
         self.particles = p;
         self.time = s.time;
         self.steps = s.steps;

@@ -104,7 +104,9 @@ pub struct FrameRecord {
     pub forces_s: f64,
     /// Wall time of the integration, s.
     pub integrate_s: f64,
-    /// Wall time of the frame outside the fluid's stages (Rapier, coupling, readback), s.
+    /// Wall time of the frame outside the stages of the columns above and of `classify_s`
+    /// and `solids_s` (the time step and the step's bookkeeping, Rapier, the coupling,
+    /// readback), s.
     pub other_s: f64,
     /// Fluid particles at the end of the frame.
     pub particles: u64,
@@ -124,11 +126,20 @@ pub struct FrameRecord {
     /// (`solver.domain_min` / `domain_max`, or the one derived from the scene).
     #[serde(default)]
     pub escaped: u64,
+    /// Substeps of the frame that rebuilt the neighbour lists (and re-sorted the particles).
+    #[serde(default)]
+    pub neighbor_rebuilds: u32,
+    /// Wall time of the sleeping classification and the active set's upkeep, s.
+    #[serde(default)]
+    pub classify_s: f64,
+    /// Wall time of the solid pass (particles put back out of colliders), s.
+    #[serde(default)]
+    pub solids_s: f64,
 }
 
 impl FrameRecord {
     /// The CSV header of `stats.csv`, which is also the field order.
-    pub const COLUMNS: [&'static str; 24] = [
+    pub const COLUMNS: [&'static str; 27] = [
         "time",
         "dt",
         "substeps",
@@ -153,6 +164,9 @@ impl FrameRecord {
         "sleep_energy_removed",
         "fixed_dt_clamped",
         "escaped",
+        "neighbor_rebuilds",
+        "classify_s",
+        "solids_s",
     ];
 
     /// The columns [`crate::io::plot_statistics`] draws.
@@ -477,6 +491,9 @@ impl SceneRunner {
                 line.density_s += f.times.density;
                 line.forces_s += f.times.forces;
                 line.integrate_s += f.times.integrate;
+                line.classify_s += f.times.classify;
+                line.solids_s += f.times.solids;
+                line.neighbor_rebuilds += f.neighbor_rebuilds;
                 line.sleep_energy_removed += f.sleep_energy_removed;
                 line.fixed_dt_clamped += f.fixed_dt_clamped as u64;
                 line.escaped += f.escaped;
@@ -552,7 +569,12 @@ impl SceneRunner {
         let step_wall = t0.elapsed().as_secs_f64();
         line.frame_wall_s = step_wall;
         line.other_s = (step_wall
-            - (line.neighbors_s + line.density_s + line.forces_s + line.integrate_s))
+            - (line.neighbors_s
+                + line.density_s
+                + line.forces_s
+                + line.integrate_s
+                + line.classify_s
+                + line.solids_s))
             .max(0.0);
         line.step_time_s = if line.substeps > 0 {
             step_wall / line.substeps as f64

@@ -230,7 +230,7 @@ pub(crate) unsafe fn density_sums(
     fl: &[u32],
     bl: &[u32],
     p: Vector,
-    want_extra: bool,
+    want_extra: super::Extra,
 ) -> DensitySums {
     unsafe {
         let k = K::new(eqs);
@@ -242,6 +242,8 @@ pub(crate) unsafe fn density_sums(
         let mut sr = _mm256_setzero_ps();
         let (mut cx, mut cy, mut cz) = (k.zero, k.zero, k.zero);
         let mut cnt = 0u32;
+        let want_count = want_extra != super::Extra::None;
+        let want_extra = want_extra == super::Extra::All;
         for group in fl.chunks(8) {
             let ptr = row_ptrs(rows.as_ptr(), group);
             let [x, y, z] = transpose_xyz(&ptr);
@@ -251,13 +253,16 @@ pub(crate) unsafe fn density_sums(
             let r2 = _mm256_fmadd_ps(dx, dx, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dz, dz)));
             let (r, _) = r_and_inv(r2, k.tiny2);
             wf = _mm256_add_ps(wf, k.w(r));
+            if want_count {
+                let inside = _mm256_cmp_ps::<_CMP_LT_OQ>(r2, s2);
+                cnt += _mm256_movemask_ps(inside).count_ones();
+            }
             if want_extra {
                 let inside = _mm256_cmp_ps::<_CMP_LT_OQ>(r2, s2);
                 sr = _mm256_add_ps(sr, _mm256_and_ps(inside, r));
                 cx = _mm256_add_ps(cx, _mm256_and_ps(inside, dx));
                 cy = _mm256_add_ps(cy, _mm256_and_ps(inside, dy));
                 cz = _mm256_add_ps(cz, _mm256_and_ps(inside, dz));
-                cnt += _mm256_movemask_ps(inside).count_ones();
             }
         }
         let mut wb = _mm256_setzero_ps();

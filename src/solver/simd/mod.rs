@@ -38,8 +38,20 @@ pub(crate) fn avx2() -> bool {
     }
 }
 
+/// Which sums of [`density_sums`] beyond the kernel sums are wanted (the scalar loops compute
+/// them all anyway).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Extra {
+    /// The kernel sums only.
+    None,
+    /// Also the count of fluid neighbours within the support.
+    Count,
+    /// Also the count, the distance sum and the centroid sums.
+    All,
+}
+
 /// Density sums of the particle at `p` over its fluid neighbours `fl` and boundary samples
-/// `bl` (the centroid and distance sums only if `want_extra`).
+/// `bl` (the count, distance and centroid sums as `want_extra` says).
 #[inline(always)]
 pub(crate) fn density_sums(
     eqs: &Eqs,
@@ -48,7 +60,7 @@ pub(crate) fn density_sums(
     fl: &[u32],
     bl: &[u32],
     p: Vector,
-    want_extra: bool,
+    want_extra: Extra,
 ) -> DensitySums {
     #[cfg(target_arch = "x86_64")]
     if eqs.simd {

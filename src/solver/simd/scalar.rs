@@ -17,7 +17,7 @@ pub(crate) fn density_sums(
     fl: &[u32],
     bl: &[u32],
     p: Vector,
-    _want_extra: bool,
+    _want_extra: super::Extra,
 ) -> DensitySums {
     let mut s = DensitySums::default();
     for &j in fl {

@@ -34,6 +34,7 @@ impl FluidWorld {
                 mean_dist: &mut p.mean_dist,
                 centroid_dist: &mut p.sleep.d,
                 centroid_ref: &mut p.sleep.d_ref,
+                neighbours: &mut p.sleep.neighbours,
             },
         );
         wcsph::pack_pass(&mut p.rows, &p.density, &p.pressure, &a.slots, &p.state);
