@@ -9,7 +9,8 @@
 //! Arguments: particles, simulated seconds, mode (`off`, `paper`, `adaptive`), output file, then
 //! `key=value` overrides of the defaults: paper `E`, `P`, `D`, `FE` (flood energy); adaptive `w`
 //! (wake speed), `s` (sleep speed), `T` (time until sleep), `dp` (pressure change), `dd` (surface
-//! change), `F` (flood speed), `dl` (density loss); `jitter` (spacings). Runs on `RAYON_NUM_THREADS` threads.
+//! change), `F` (flood speed), `dl` (density loss), `a` (sleep acceleration, in g; 1e30 turns
+//! the test off); `jitter` (spacings). Runs on `RAYON_NUM_THREADS` threads.
 //!
 //! The run is the command line's own (`src/cli/corner.rs`, compiled in here): the shipped
 //! corner dam break (`scenes/corner_dam_break_50k.toml`) with the particle count, the sleeping
@@ -52,6 +53,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "dd" => ad.surface_change = v,
             "F" => ad.flood_speed = v,
             "dl" => ad.density_loss = v,
+            "a" => ad.sleep_acceleration = v,
             "jitter" => jitter = v,
             _ => return Err(format!("unknown threshold {k:?}").into()),
         }

@@ -312,11 +312,15 @@ fn moving_body_wakes_fluid() {
 }
 
 /// A fixed collider the user moves (Rapier never moves one itself) is re-placed: its samples
-/// and solid follow it, and the fluid it now covers, asleep or not, is pushed out. A cube of
-/// 0.1 m, parentless, is coupled above a settled, sleeping pool, then moved into the water
-/// (its lower 0.11 m under the surface). Expectation: within 0.5 s no particle lies inside the
-/// cube more than half a spacing behind its faces (before the fix the samples stayed above the
-/// water and 65 particles stayed inside), and the boundary object's pose is the new one.
+/// and solid follow it, and the fluid it now occupies, asleep or not, is displaced as for a
+/// newly coupled collider. A cube of 0.1 m, parentless, is coupled above a settled, sleeping
+/// pool, then moved into the water (its lower 0.11 m under the surface). Expectation: within
+/// 0.5 s no particle lies inside the cube more than half a spacing behind its faces (before
+/// the fix the samples stayed above the water and 65 particles stayed inside), the boundary
+/// object's pose is the new one, and the pool stays still: no particle above its surface plus
+/// a spacing, none as fast as a fall of one spacing (`sqrt(2 g s)` = 0.63 m/s). When the
+/// cube's solid pushed the covered water out instead, the test passed on the first two and
+/// the pool exploded: 1,241 of its 1,800 particles above 0.3 m, 18 m/s.
 #[test]
 fn fixed_collider_moved_is_replaced() {
     use rapier3d::prelude::*;
@@ -343,21 +347,9 @@ fn fixed_collider_moved_is_replaced() {
     );
     let mut coupling = RapierCoupling::new(CouplingMode::Lockstep).couple_only([cube]);
     let frame = 1.0 / 60.0;
-    // settle: 0.5 s damped, then undamped until the pool sleeps
-    while fluid.time() < 0.5
-        || (fluid.state_counts().asleep < fluid.num_particles() && fluid.time() < 5.0)
-    {
-        coupling
-            .step(&mut fluid, &mut physics, frame, &(), &())
-            .unwrap();
-        if fluid.time() < 0.5 {
-            let v: Vec<_> = fluid.particles().map(|p| (p.id, p.velocity)).collect();
-            for (id, v) in v {
-                fluid.set_velocity(id, v * 0.9).unwrap();
-            }
-        }
-    }
+    common::rapier::settle_to_sleep(&mut fluid, &mut physics, &mut coupling);
     let asleep_before = fluid.state_counts().asleep;
+    let n_before = fluid.num_particles();
     let to = Vector::new(0.15, 0.1, 0.15);
     physics.colliders[cube].set_translation(to);
     let t0 = fluid.time();
@@ -373,19 +365,24 @@ fn fixed_collider_moved_is_replaced() {
             d.max_element() < 0.05 - 0.5 * s
         })
         .count();
+    let (top, vmax) = fluid.particles().fold((f32::MIN, 0.0f32), |(y, v), p| {
+        (y.max(p.position.y), v.max(p.velocity.length()))
+    });
     let h = coupling.boundary_of(cube).unwrap();
     let placed = fluid.boundary_motion(h).unwrap().pose.translation;
     println!(
-        "{} of {} particles asleep before the move; after 0.5 s {inside} inside the cube, its \
-         samples at {placed:?}",
-        asleep_before,
-        fluid.num_particles()
+        "{asleep_before} of {n_before} particles asleep before the move; after 0.5 s {inside} \
+         inside the cube, its samples at {placed:?}"
     );
-    assert_eq!(
-        asleep_before,
-        fluid.num_particles(),
-        "the pool sleeps before the move"
-    );
+    assert_eq!(asleep_before, n_before, "the pool sleeps before the move");
     assert_eq!(placed, to);
     assert_eq!(inside, 0, "particles inside the moved cube");
+    println!(
+        "highest particle {top:.3} m, fastest {vmax:.3} m/s, {} particles left",
+        fluid.num_particles()
+    );
+    assert!(
+        top < 0.16 + s && vmax < 0.63,
+        "the pool stays still: highest particle {top} m, fastest {vmax} m/s"
+    );
 }

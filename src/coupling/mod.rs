@@ -23,6 +23,7 @@
 
 mod displace;
 mod registry;
+mod sample_cache;
 mod tank;
 mod wake;
 
@@ -47,6 +48,7 @@ type Raw = (u32, u32);
 
 pub use displace::DISPLACE_GAP;
 pub use registry::{CoupledCollider, PER_FRAME_MIN_DENSITY_RATIO};
+pub use sample_cache::SamplingCounts;
 pub use tank::box_tank_colliders;
 pub use wake::{BodyWake, SleepingLoad};
 
@@ -110,7 +112,11 @@ pub struct CouplingOptions {
     /// When the fluid wakes a dynamic body that Rapier put to sleep; `None`: never.
     pub body_wake: Option<BodyWake>,
     /// A collider with a solid that is coupled where fluid already is removes the particles
-    /// inside it (and closer than [`DISPLACE_GAP`] spacings to its surface). Default on.
+    /// inside it (and closer than [`DISPLACE_GAP`] spacings to its surface); so does a fixed or
+    /// parentless collider the user moves, and a collider whose shape changes, at its new
+    /// place or shape. Default on. Off, such a collider pushes the fluid it covers out through
+    /// its solid instead, which jams it against the faces: a body moved or grown into deep
+    /// water throws it out (measured in `tests/coupling_edges.rs`).
     pub displace_fluid: bool,
 }
 
@@ -201,6 +207,9 @@ pub struct RapierCoupling {
     /// The watched dynamic bodies (the fluid may wake them), per body.
     #[serde(with = "as_pairs", default)]
     watch: BTreeMap<Raw, wake::BodyWatch>,
+    /// Samples per shape, so that identical colliders are sampled once (not saved).
+    #[serde(skip)]
+    sample_cache: sample_cache::SampleCache,
 }
 
 /// Maps with tuple keys as sequences of pairs (JSON keys must be strings).
@@ -237,6 +246,7 @@ impl RapierCoupling {
             forces: BTreeMap::new(),
             impulses: BTreeMap::new(),
             watch: BTreeMap::new(),
+            sample_cache: Default::default(),
         }
     }
 
@@ -319,6 +329,13 @@ impl RapierCoupling {
         self.coupled
             .get(&collider.into_raw_parts())
             .map(|c| c.boundary)
+    }
+
+    /// How many shapes the coupling has sampled, and how many colliders got the samples of an
+    /// identical shape sampled before (boxes of the same size, colliders sharing a shape):
+    /// each distinct shape is sampled once per coupling.
+    pub fn sampling_counts(&self) -> SamplingCounts {
+        self.sample_cache.counts
     }
 
     /// The coupled colliders, in handle order.

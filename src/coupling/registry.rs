@@ -3,16 +3,17 @@
 
 use super::{CouplingMode, CouplingSelection, FrameStart, RapierCoupling, Raw};
 use crate::ParticleState;
-use crate::boundary::{BoundarySamples, SamplingOptions, Wall, sample_shape};
+use crate::boundary::{BoundarySamples, SamplingOptions, Wall};
 use crate::error::{SphError, SphResult};
 use crate::math::{Pose, Vector};
 use crate::world::{BoundaryHandle, BoundaryMotion, BoundaryOptions, FluidWorld, WallHandle};
 use parry3d::bounding_volume::BoundingVolume;
 use rapier3d::dynamics::{RigidBodyHandle, RigidBodySet};
-use rapier3d::geometry::{Collider, ColliderHandle, ColliderSet, TypedShape};
+use rapier3d::geometry::{Collider, ColliderHandle, ColliderSet, SharedShape, TypedShape};
+use std::sync::Arc;
 
 /// A collider the fluid feels.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct CoupledCollider {
     /// Its boundary object in the fluid world.
     pub boundary: BoundaryHandle,
@@ -33,15 +34,53 @@ pub struct CoupledCollider {
     /// one.
     #[serde(default)]
     placed: Option<[f32; 7]>,
+    /// The shape as sampled: a clone of the collider's shared shape. `Collider::set_shape`
+    /// gives the collider another one, and `Collider::shape_mut` copies it (this clone shares
+    /// it), so a collider whose shape is no longer this one has changed shape and is sampled
+    /// again. Not saved: after a checkpoint is restored, the next sync takes the collider's.
+    #[serde(skip)]
+    shape: Option<SharedShape>,
+    /// For a mesh, heightfield or compound sampled only near the fluid: the box of its local
+    /// frame it was sampled in (min, max), grown when the fluid comes near its edge.
+    #[serde(default)]
+    sampled_region: Option<[f32; 6]>,
+}
+
+impl PartialEq for CoupledCollider {
+    /// Equal when they stand for the same boundary object in the same state (the shape is
+    /// compared by identity).
+    fn eq(&self, o: &Self) -> bool {
+        self.boundary == o.boundary
+            && self.body == o.body
+            && self.samples == o.samples
+            && self.measured == o.measured
+            && self.wall == o.wall
+            && self.resting == o.resting
+            && self.placed == o.placed
+            && self.sampled_region == o.sampled_region
+            && match (&self.shape, &o.shape) {
+                (Some(a), Some(b)) => same_shape(a, b),
+                (None, None) => true,
+                _ => false,
+            }
+    }
+}
+
+/// Whether two shared shapes are the same shape object (not merely equal).
+fn same_shape(a: &SharedShape, b: &SharedShape) -> bool {
+    std::ptr::addr_eq(Arc::as_ptr(&a.0), Arc::as_ptr(&b.0))
 }
 
 impl RapierCoupling {
     /// Brings the registry up to date with Rapier's colliders: samples and adds the newly
     /// selected ones, removes the boundary objects of colliders that are gone or no longer
-    /// selected. Called by every step; call it yourself to sample colliders before the first
-    /// step (sampling a large mesh takes a while). A newly coupled collider with a solid takes
-    /// the place of the fluid already there ([`super::CouplingOptions::displace_fluid`]):
-    /// returns the number of particles it removed.
+    /// selected, samples again those whose shape changed, re-places fixed and parentless ones
+    /// the user moved, and grows the sampled part of meshes and heightfields the fluid has
+    /// spread towards. Called by every step; call it yourself to sample colliders before the
+    /// first step (sampling a large mesh takes a while). A newly coupled, moved or reshaped
+    /// collider with a solid takes the place of the fluid already there
+    /// ([`super::CouplingOptions::displace_fluid`]): returns the number of particles it
+    /// removed.
     pub fn sync(
         &mut self,
         fluid: &mut FluidWorld,
@@ -70,11 +109,13 @@ impl RapierCoupling {
                 self.forces.remove(&b.into_raw_parts());
             }
         }
+        // colliders whose shape changed
+        let reshaped = self.resample_reshaped(fluid, bodies, colliders)?;
         // fixed or parentless colliders the user moved (Rapier never moves them itself)
-        self.replace_moved_fixed(fluid, bodies, colliders)?;
+        let mut displaced = self.replace_moved_fixed(fluid, bodies, colliders)?;
+        displaced += reshaped;
         // added
         let mut region = None;
-        let mut displaced = 0;
         for (h, c) in colliders.iter() {
             if self.coupled.contains_key(&h.into_raw_parts()) || !self.selects(h, c) {
                 continue;
@@ -96,6 +137,8 @@ impl RapierCoupling {
             }
             self.coupled.insert(h.into_raw_parts(), entry);
         }
+        // meshes and heightfields sampled near the fluid, as it spreads
+        self.grow_regions(fluid, colliders)?;
         Ok(displaced)
     }
 
@@ -103,14 +146,17 @@ impl RapierCoupling {
     /// moving body, fixed or parentless, whose pose differs from where it was placed: Rapier
     /// never moves such a collider, but a user may (`Collider::set_position`, or the fixed
     /// body's `set_position`). The fluid near the old place and near the new one is woken, so
-    /// that water left behind falls and water the collider now covers is pushed out by its
-    /// solid.
+    /// that water left behind falls; the fluid the collider now occupies is removed as for a
+    /// newly coupled one ([`super::CouplingOptions::displace_fluid`], returns how many), or
+    /// with that option off pushed out by its solid (a violent start: particles jammed at its
+    /// faces). Returns the number of particles removed.
     fn replace_moved_fixed(
         &mut self,
         fluid: &mut FluidWorld,
         bodies: &RigidBodySet,
         colliders: &ColliderSet,
-    ) -> SphResult<()> {
+    ) -> SphResult<usize> {
+        let mut displaced = 0;
         for (h, c) in self.coupled.iter_mut() {
             let fixed = c
                 .body
@@ -149,24 +195,14 @@ impl RapierCoupling {
                         },
                     )?;
                     fluid.wake_near_boundary(c.boundary)?;
-                    // and every particle the collider now covers, however deep (its solid
-                    // pushes out only the particles that move)
-                    let support = fluid.kernel().support();
-                    let aabb = col.shape().compute_aabb(&pose).loosened(support);
-                    let inside: Vec<_> = fluid
-                        .particles()
-                        .filter(|p| {
-                            p.state != ParticleState::Awake && aabb.contains_local_point(p.position)
-                        })
-                        .map(|p| (p.id, p.velocity))
-                        .collect();
-                    for (id, v) in inside {
-                        fluid.set_velocity(id, v)?;
+                    if self.options.displace_fluid && fluid.boundary_has_solid(c.boundary)? {
+                        displaced += super::displace::displace_fluid(fluid, col)?;
                     }
+                    wake_covered(fluid, col)?;
                 }
             }
         }
-        Ok(())
+        Ok(displaced)
     }
 
     fn selects(&self, _h: ColliderHandle, c: &Collider) -> bool {
@@ -181,7 +217,7 @@ impl RapierCoupling {
     }
 
     fn register(
-        &self,
+        &mut self,
         fluid: &mut FluidWorld,
         bodies: &RigidBodySet,
         h: ColliderHandle,
@@ -211,24 +247,20 @@ impl RapierCoupling {
                 wall: Some(wall),
                 resting: false,
                 placed: Some(pose_key(c.position())),
+                shape: Some(c.shared_shape().clone()),
+                sampled_region: None,
             });
         }
         let mut opts = SamplingOptions::new(spacing);
-        let large = matches!(
-            c.shape().as_typed_shape(),
-            TypedShape::TriMesh(_) | TypedShape::HeightField(_) | TypedShape::Compound(_)
-        );
-        if large && let Some((lo, hi)) = region {
+        if is_large(c)
+            && let Some((lo, hi)) = region
+        {
             opts.region = Some(local_box(&pose, lo, hi));
         }
-        let points = sample_shape(c.shape(), &opts).map_err(|e| match e {
-            SphError::InvalidParameter { field, reason } => SphError::InvalidParameter {
-                field: format!("collider {:?}: {field}", h.into_raw_parts()),
-                reason,
-            },
-            e => e,
-        })?;
-        let samples = BoundarySamples::from_points(points, spacing).with_depth(opts.inset);
+        let samples = self
+            .sample_cache
+            .samples(c.shared_shape(), &opts)
+            .map_err(|e| name_collider(e, h))?;
         let n = samples.len();
         let measured = match body {
             Some((_, rb)) => !rb.is_fixed() || self.options.measure_fixed,
@@ -251,7 +283,8 @@ impl RapierCoupling {
             },
         )?;
         // the solid behind the samples catches splash particles that pass them; meshes and
-        // heightfields may be open surfaces with no inside
+        // heightfields may be open surfaces with no inside (lone drops at 5-100 m/s onto a
+        // heightfield or mesh floor do not pass its samples: tests/coupling_edges.rs)
         if !matches!(
             c.shape().as_typed_shape(),
             TypedShape::TriMesh(_) | TypedShape::HeightField(_) | TypedShape::Polyline(_)
@@ -267,7 +300,110 @@ impl RapierCoupling {
             resting: false,
             // a fixed collider's pose as registered, to tell when a user moves it
             placed: fixed.then(|| pose_key(c.position())),
+            shape: Some(c.shared_shape().clone()),
+            sampled_region: opts
+                .region
+                .map(|(lo, hi)| [lo.x, lo.y, lo.z, hi.x, hi.y, hi.z]),
         })
+    }
+
+    /// Samples again every coupled collider whose shape changed (`Collider::set_shape`,
+    /// `Collider::shape_mut`): its boundary object is replaced by one of the new shape, the
+    /// sleeping fluid the old samples reached is woken (so that water the old shape held flows)
+    /// and so is the fluid within the new shape's reach; the fluid the new shape occupies is
+    /// removed as for a newly coupled collider ([`super::CouplingOptions::displace_fluid`]),
+    /// or with that option off pushed out by its solid. Returns the number of particles
+    /// removed.
+    pub(super) fn resample_reshaped(
+        &mut self,
+        fluid: &mut FluidWorld,
+        bodies: &RigidBodySet,
+        colliders: &ColliderSet,
+    ) -> SphResult<usize> {
+        let mut displaced = 0;
+        let keys: Vec<Raw> = self.coupled.keys().copied().collect();
+        for key in keys {
+            let h = ColliderHandle::from_raw_parts(key.0, key.1);
+            let Some(c) = colliders.get(h) else { continue };
+            let entry = self.coupled.get_mut(&key).unwrap();
+            match &entry.shape {
+                // restored from a checkpoint: the samples are the collider's
+                None => {
+                    entry.shape = Some(c.shared_shape().clone());
+                    continue;
+                }
+                Some(s) if same_shape(s, c.shared_shape()) => continue,
+                Some(_) => {}
+            }
+            let old = self.coupled.remove(&key).unwrap();
+            fluid.remove_boundary(old.boundary)?;
+            if let Some(w) = old.wall {
+                fluid.remove_wall(w)?;
+            }
+            if self.mode == CouplingMode::PerFrame {
+                check_added_mass(fluid, bodies, colliders, h, c)?;
+            }
+            let region = self
+                .options
+                .region
+                .map(|(lo, hi)| (fluid.point_to_local(lo), fluid.point_to_local(hi)))
+                .or_else(|| fluid_region(fluid));
+            let entry = self.register(fluid, bodies, h, c, region)?;
+            fluid.wake_near_boundary(entry.boundary)?;
+            if self.options.displace_fluid && fluid.boundary_has_solid(entry.boundary)? {
+                displaced += super::displace::displace_fluid(fluid, c)?;
+            }
+            wake_covered(fluid, c)?;
+            self.coupled.insert(key, entry);
+        }
+        Ok(displaced)
+    }
+
+    /// Grows the sampled part of every mesh, heightfield and compound sampled near the fluid
+    /// when the fluid has come within reach of its edge (the support plus four spacings): it
+    /// is sampled again over its old box joined with the fluid's region as at registration
+    /// (the fluid's box grown by half its largest side and four spacings), so that fluid that
+    /// spreads never runs off the sampled part. A scene without such colliders pays nothing;
+    /// one with them, a pass over the particles' positions per step.
+    pub(super) fn grow_regions(
+        &mut self,
+        fluid: &mut FluidWorld,
+        colliders: &ColliderSet,
+    ) -> SphResult<()> {
+        if self.options.region.is_some()
+            || !self.coupled.values().any(|c| c.sampled_region.is_some())
+        {
+            return Ok(());
+        }
+        let Some((flo, fhi)) = fluid_bounds(fluid) else {
+            return Ok(());
+        };
+        let spacing = fluid.fluid_params().spacing;
+        let reach = Vector::splat(fluid.kernel().support() + 4.0 * spacing);
+        let mut grown_region = None;
+        for (key, e) in self.coupled.iter_mut() {
+            let Some(r) = e.sampled_region else { continue };
+            let h = ColliderHandle::from_raw_parts(key.0, key.1);
+            let Some(c) = colliders.get(h) else { continue };
+            let pose = fluid.pose_to_local(c.position());
+            let (rlo, rhi) = (Vector::new(r[0], r[1], r[2]), Vector::new(r[3], r[4], r[5]));
+            let (llo, lhi) = local_box(&pose, flo - reach, fhi + reach);
+            if llo.cmpge(rlo).all() && lhi.cmple(rhi).all() {
+                continue;
+            }
+            let (glo, ghi) = *grown_region.get_or_insert_with(|| grow_bounds(flo, fhi, spacing));
+            let (nlo, nhi) = local_box(&pose, glo, ghi);
+            let (nlo, nhi) = (nlo.min(rlo), nhi.max(rhi));
+            let opts = SamplingOptions::new(spacing).with_region(nlo, nhi);
+            let samples = self
+                .sample_cache
+                .samples(c.shared_shape(), &opts)
+                .map_err(|e| name_collider(e, h))?;
+            e.samples = samples.len();
+            e.sampled_region = Some([nlo.x, nlo.y, nlo.z, nhi.x, nhi.y, nhi.z]);
+            fluid.set_boundary_samples(e.boundary, samples)?;
+        }
+        Ok(())
     }
 
     /// The motion of every coupled collider that must be re-placed now: colliders of moving
@@ -441,9 +577,8 @@ fn pose_key(pose: &Pose) -> [f32; 7] {
     [t.x, t.y, t.z, r.x, r.y, r.z, r.w]
 }
 
-/// The fluid's bounding box grown by half its largest side and four spacings; `None` without
-/// fluid.
-fn fluid_region(fluid: &FluidWorld) -> Option<(Vector, Vector)> {
+/// The fluid's bounding box; `None` without fluid.
+fn fluid_bounds(fluid: &FluidWorld) -> Option<(Vector, Vector)> {
     let mut lo = Vector::splat(f32::INFINITY);
     let mut hi = Vector::splat(f32::NEG_INFINITY);
     for p in fluid.particles() {
@@ -453,8 +588,57 @@ fn fluid_region(fluid: &FluidWorld) -> Option<(Vector, Vector)> {
     if lo.x > hi.x || lo.x.is_nan() {
         return None;
     }
-    let grow = 0.5 * (hi - lo).max_element() + 4.0 * fluid.fluid_params().spacing;
-    Some((lo - Vector::splat(grow), hi + Vector::splat(grow)))
+    Some((lo, hi))
+}
+
+/// A box grown by half its largest side and four spacings.
+fn grow_bounds(lo: Vector, hi: Vector, spacing: f32) -> (Vector, Vector) {
+    let grow = 0.5 * (hi - lo).max_element() + 4.0 * spacing;
+    (lo - Vector::splat(grow), hi + Vector::splat(grow))
+}
+
+/// The fluid's bounding box grown by half its largest side and four spacings; `None` without
+/// fluid.
+fn fluid_region(fluid: &FluidWorld) -> Option<(Vector, Vector)> {
+    let s = fluid.fluid_params().spacing;
+    fluid_bounds(fluid).map(|(lo, hi)| grow_bounds(lo, hi, s))
+}
+
+/// Meshes, heightfields and compounds: sampled only near the fluid (they may be large).
+fn is_large(c: &Collider) -> bool {
+    matches!(
+        c.shape().as_typed_shape(),
+        TypedShape::TriMesh(_) | TypedShape::HeightField(_) | TypedShape::Compound(_)
+    )
+}
+
+/// A sampling error with the collider named in its field.
+fn name_collider(e: SphError, h: ColliderHandle) -> SphError {
+    match e {
+        SphError::InvalidParameter { field, reason } => SphError::InvalidParameter {
+            field: format!("collider {:?}: {field}", h.into_raw_parts()),
+            reason,
+        },
+        e => e,
+    }
+}
+
+/// Wakes every particle that is not Awake within the support of the collider's bounding box,
+/// however deep: the particles a collider now covers (moved there, or grown) are pushed out by
+/// its solid only if they move.
+fn wake_covered(fluid: &mut FluidWorld, col: &Collider) -> SphResult<()> {
+    let pose = fluid.pose_to_local(col.position());
+    let support = fluid.kernel().support();
+    let aabb = col.shape().compute_aabb(&pose).loosened(support);
+    let inside: Vec<_> = fluid
+        .particles()
+        .filter(|p| p.state != ParticleState::Awake && aabb.contains_local_point(p.position))
+        .map(|p| (p.id, p.velocity))
+        .collect();
+    for (id, v) in inside {
+        fluid.set_velocity(id, v)?;
+    }
+    Ok(())
 }
 
 /// The axis-aligned box, in the frame of `pose`, that holds the world box `lo..hi`.

@@ -140,6 +140,26 @@ impl FluidWorld {
         Ok(())
     }
 
+    /// Replaces a boundary object's samples (in its frame), keeping its handle, motion, options
+    /// and solid; they are placed before the next substep. Nothing is woken: for a change the
+    /// sleeping fluid must feel (a wall that moved or shrank), call
+    /// [`FluidWorld::wake_near_boundary`] before and after. Used by the Rapier coupling to grow
+    /// the sampled part of a mesh or heightfield as the fluid spreads, where the samples already
+    /// there stay as they were.
+    pub fn set_boundary_samples(
+        &mut self,
+        handle: BoundaryHandle,
+        samples: BoundarySamples,
+    ) -> SphResult<()> {
+        self.object(handle)?;
+        let b = self.boundary.objects[handle.index()].as_mut().unwrap();
+        b.samples = samples;
+        b.rows.clear();
+        self.boundary.dirty = true;
+        self.active.lists_valid = false;
+        Ok(())
+    }
+
     /// Moves a boundary object: its samples are placed at `motion.pose` and move with its
     /// velocity (which boundary friction sees). Call it before every substep for an object
     /// that moves; the object is then treated as moving (its rows are updated in place).

@@ -125,6 +125,26 @@ pub mod rapier {
         c
     }
 
+    /// Settles a coupled pool: frames of 1/60 s for 0.5 s with the fluid's velocities damped by
+    /// 0.9 each frame, then undamped until every particle sleeps (at most 5 s of fluid time).
+    pub fn settle_to_sleep(
+        fluid: &mut sleepy_sph::FluidWorld,
+        physics: &mut PhysicsWorld,
+        coupling: &mut sleepy_sph::coupling::RapierCoupling,
+    ) {
+        while fluid.time() < 0.5
+            || (fluid.state_counts().asleep < fluid.num_particles() && fluid.time() < 5.0)
+        {
+            coupling.step(fluid, physics, 1.0 / 60.0, &(), &()).unwrap();
+            if fluid.time() < 0.5 {
+                let v: Vec<_> = fluid.particles().map(|p| (p.id, p.velocity)).collect();
+                for (id, v) in v {
+                    fluid.set_velocity(id, v * 0.9).unwrap();
+                }
+            }
+        }
+    }
+
     /// The first collider that contains `p` (parry's exact point query on the collider's shape
     /// at its pose), if any.
     pub fn inside_any(colliders: &ColliderSet, p: Vector) -> Option<ColliderHandle> {
