@@ -388,3 +388,69 @@ fn extreme_fast_water_onto_terrain() {
         );
     }
 }
+
+/// A mesh floor whose sampled part grew, checkpointed and resumed as `RapierCoupling`'s docs
+/// say (a new world built the same way, a new coupling synced, then the saved coupling and the
+/// fluid snapshot restored through JSON): the resumed coupling samples the grown part again, so
+/// the water that has spread beyond the first patch does not fall through. Expectation: 0 of
+/// the particles below the floor at 1.5 s, and the floor's samples after the resume as many as
+/// before the checkpoint.
+#[test]
+fn extreme_mesh_floor_region_after_resume() {
+    let s = 0.02;
+    let build = || {
+        let mut fluid = FluidWorld::builder().spacing(s).build().unwrap();
+        fluid
+            .add_block(Vector::new(-0.1, 0.0, -0.1), Vector::new(0.1, 0.2, 0.1))
+            .unwrap();
+        let a = 2.0;
+        let vertices = vec![
+            Vector::new(-a, 0.0, -a),
+            Vector::new(a, 0.0, -a),
+            Vector::new(a, 0.0, a),
+            Vector::new(-a, 0.0, a),
+        ];
+        let mut physics = PhysicsWorld::default();
+        let h = physics.insert_collider(
+            ColliderBuilder::trimesh(vertices, vec![[0, 2, 1], [0, 3, 2]]).unwrap(),
+            None,
+        );
+        let mut coupling = RapierCoupling::new(CouplingMode::Lockstep);
+        coupling
+            .sync(&mut fluid, &physics.bodies, &physics.colliders)
+            .unwrap();
+        (fluid, physics, coupling, h)
+    };
+    let (mut fluid, mut physics, mut coupling, h) = build();
+    let first = coupling.coupled().find(|(c, _)| *c == h).unwrap().1.samples;
+    run_until(&mut fluid, &mut physics, &mut coupling, 0.6);
+    let grown = coupling.coupled().find(|(c, _)| *c == h).unwrap().1.samples;
+    let snap = serde_json::to_string(&fluid.snapshot()).unwrap();
+    let saved = serde_json::to_string(&coupling).unwrap();
+
+    let (mut fluid2, mut physics2, _fresh, _) = build();
+    let mut coupling2: RapierCoupling = serde_json::from_str(&saved).unwrap();
+    fluid2
+        .restore(&serde_json::from_str(&snap).unwrap())
+        .unwrap();
+    run_until(&mut fluid2, &mut physics2, &mut coupling2, 0.6 + 1.0 / 60.0);
+    let resumed = coupling2
+        .coupled()
+        .find(|(c, _)| *c == h)
+        .unwrap()
+        .1
+        .samples;
+    run_until(&mut fluid2, &mut physics2, &mut coupling2, 1.5);
+    let fallen = fluid2.particles().filter(|p| p.position.y < -s).count();
+    println!(
+        "floor samples {first} at registration, {grown} at the checkpoint (0.6 s), {resumed} \
+         after the resume; {fallen} of {} particles below the floor at 1.5 s",
+        fluid2.num_particles()
+    );
+    assert!(grown > first, "the patch grew before the checkpoint");
+    assert!(resumed >= grown, "the resumed floor has the grown patch");
+    assert_eq!(
+        fallen, 0,
+        "particles fell through the floor after the resume"
+    );
+}

@@ -327,9 +327,23 @@ impl RapierCoupling {
             let Some(c) = colliders.get(h) else { continue };
             let entry = self.coupled.get_mut(&key).unwrap();
             match &entry.shape {
-                // restored from a checkpoint: the samples are the collider's
+                // restored from a checkpoint: the shape is the collider's; a mesh or
+                // heightfield whose sampled part had grown gets that part again (the resumed
+                // world's new coupling sampled it near the fluid as first built)
                 None => {
                     entry.shape = Some(c.shared_shape().clone());
+                    if let Some(r) = entry.sampled_region {
+                        let (lo, hi) =
+                            (Vector::new(r[0], r[1], r[2]), Vector::new(r[3], r[4], r[5]));
+                        let opts =
+                            SamplingOptions::new(fluid.fluid_params().spacing).with_region(lo, hi);
+                        let samples = self
+                            .sample_cache
+                            .samples(c.shared_shape(), &opts)
+                            .map_err(|e| name_collider(e, h))?;
+                        entry.samples = samples.len();
+                        fluid.set_boundary_samples(entry.boundary, samples)?;
+                    }
                     continue;
                 }
                 Some(s) if same_shape(s, c.shared_shape()) => continue,
