@@ -166,3 +166,21 @@ impl WallHandle {
         self.0 as usize
     }
 }
+
+/// Handle of an open boundary (an inflow or outflow) added to a [`FluidWorld`](crate::FluidWorld)
+/// ([`FluidWorld::add_open_boundary`](crate::FluidWorld::add_open_boundary)). Stays valid (and is
+/// never reused) after others are removed.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+pub struct OpenBoundaryHandle(u32);
+
+impl OpenBoundaryHandle {
+    pub(crate) fn from_index(index: usize) -> Self {
+        Self(index as u32)
+    }
+
+    pub(crate) fn index(self) -> usize {
+        self.0 as usize
+    }
+}

@@ -36,6 +36,7 @@ mod handles;
 pub mod io;
 pub mod kernel;
 pub mod math;
+pub mod open_boundary;
 pub mod params;
 pub mod probes;
 pub mod scene;
@@ -45,6 +46,7 @@ pub mod world;
 
 pub use error::{SphError, SphResult};
 pub use fluid::ParticleState;
+pub use open_boundary::{OpenBoundary, OpenBoundaryBuilder, OpenBoundaryCounts, OpenBoundaryKind};
 pub use params::{
     AdaptiveSleep, Domain, FluidParams, NegativePressure, PaperSleep, Periodic, RepulsionReference,
     SimdMode, SleepMode, SolverParams, SpeedOfSound, Viscosity,
@@ -52,7 +54,7 @@ pub use params::{
 pub use stats::{DensityError, DtLimit, FrameReport, StageTimes, StateCounts, StepStats};
 pub use world::{
     BoundaryForce, BoundaryHandle, BoundaryMotion, BoundaryOptions, FluidWorld, FluidWorldBuilder,
-    ParticleData, ParticleId, ParticleIds, WallHandle,
+    OpenBoundaryHandle, ParticleData, ParticleId, ParticleIds, WallHandle,
 };
 
 /// The README's examples, compiled and run as doc tests.
@@ -68,8 +70,9 @@ pub mod prelude {
     pub use crate::math::{Pose, Rotation, Vector};
     pub use crate::{
         AdaptiveSleep, BoundaryHandle, BoundaryMotion, BoundaryOptions, DensityError, FluidParams,
-        FluidWorld, FrameReport, NegativePressure, PaperSleep, ParticleData, ParticleId,
-        ParticleIds, ParticleState, SleepMode, SolverParams, SpeedOfSound, SphError, SphResult,
-        StateCounts, StepStats, Viscosity, WallHandle,
+        FluidWorld, FrameReport, NegativePressure, OpenBoundary, OpenBoundaryBuilder,
+        OpenBoundaryHandle, PaperSleep, ParticleData, ParticleId, ParticleIds, ParticleState,
+        SleepMode, SolverParams, SpeedOfSound, SphError, SphResult, StateCounts, StepStats,
+        Viscosity, WallHandle,
     };
 }

@@ -129,6 +129,10 @@ pub struct StepStats {
     /// Particles removed in this step because they left the world's domain
     /// ([`crate::SolverParams::domain`]).
     pub escaped: usize,
+    /// Particles the inflows added at the end of this step ([`crate::OpenBoundary`]).
+    pub inflow: usize,
+    /// Particles the outflows removed at the end of this step.
+    pub outflow: usize,
     /// A fixed time step ([`crate::SolverParams::fixed_dt`]) was clamped in this step to the
     /// stability condition [`StepStats::dt_limit`] names.
     pub fixed_dt_clamped: bool,
@@ -168,6 +172,10 @@ pub struct FrameReport {
     /// Particles removed because they left the domain, summed over the substeps
     /// ([`StepStats::escaped`]).
     pub escaped: u64,
+    /// Particles the inflows added, summed over the substeps ([`StepStats::inflow`]).
+    pub inflow: u64,
+    /// Particles the outflows removed, summed over the substeps ([`StepStats::outflow`]).
+    pub outflow: u64,
     /// Substeps whose fixed time step was clamped to a stability condition
     /// ([`StepStats::fixed_dt_clamped`]).
     pub fixed_dt_clamped: u32,
@@ -194,6 +202,8 @@ impl FrameReport {
             solid_corrections: 0,
             solid_unresolved: 0,
             escaped: 0,
+            inflow: 0,
+            outflow: 0,
             fixed_dt_clamped: 0,
             sleep_energy_removed: 0.0,
             sleep_momentum_removed: Vector::ZERO,
@@ -211,6 +221,8 @@ impl FrameReport {
         self.solid_corrections += s.solid_corrections as u64;
         self.solid_unresolved += s.solid_unresolved as u64;
         self.escaped += s.escaped as u64;
+        self.inflow += s.inflow as u64;
+        self.outflow += s.outflow as u64;
         self.fixed_dt_clamped += s.fixed_dt_clamped as u32;
         self.sleep_energy_removed += s.sleep_energy_removed;
         self.sleep_momentum_removed += s.sleep_momentum_removed;

@@ -16,6 +16,7 @@ use std::sync::Arc;
 mod active_set;
 mod boundaries;
 mod boundary_set;
+mod open;
 mod periodic;
 mod resting;
 mod snapshot;
@@ -25,7 +26,7 @@ use active_set::ActiveSet;
 use boundary_set::BoundarySet;
 
 pub use crate::boundary::BoundaryMotion;
-pub use crate::handles::{BoundaryHandle, ParticleId, ParticleIds, WallHandle};
+pub use crate::handles::{BoundaryHandle, OpenBoundaryHandle, ParticleId, ParticleIds, WallHandle};
 pub use boundaries::{BoundaryForce, BoundaryOptions};
 pub use snapshot::FluidSnapshot;
 
@@ -187,6 +188,7 @@ impl FluidWorldBuilder {
             v_max: 0.0,
             escaped: 0,
             ghosts: Default::default(),
+            open: Vec::new(),
         })
     }
 }
@@ -228,6 +230,8 @@ pub struct FluidWorld {
     escaped: u64,
     /// Ghost particles of the periodic axes (empty without them).
     ghosts: periodic::Ghosts,
+    /// The inflows and outflows (`None` for removed ones).
+    open: Vec<Option<open::OpenState>>,
 }
 
 impl FluidWorld {

@@ -25,6 +25,8 @@
 //!
 //! The inputs come from a fixed seed, so CI sees the same ones every run.
 
+mod common;
+
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 use sleepy_sph::math::Vector;
@@ -40,31 +42,12 @@ use std::sync::Mutex;
 /// Inputs tried (issue 16 asks for at least 10,000 per target).
 const CASES: u32 = 10_000;
 
-const EXTREMES: [f32; 16] = [
-    f32::NAN,
-    f32::INFINITY,
-    f32::NEG_INFINITY,
-    0.0,
-    -0.0,
-    f32::MIN_POSITIVE,
-    1e-40,
-    -1e-40,
-    f32::MAX,
-    -f32::MAX,
-    1e30,
-    -1e30,
-    -1.0,
-    1e-30,
-    f32::EPSILON,
-    1.0,
-];
-
 /// A random value for a field whose default is `default`: `None` keeps the default.
 fn value(default: f32) -> impl Strategy<Value = Option<f32>> {
     prop_oneof![
         16 => Just(None),
         3 => (-3.0f32..3.0).prop_map(move |e| Some(default * 10f32.powf(e))),
-        2 => prop::sample::select(&EXTREMES[..]).prop_map(Some),
+        2 => prop::sample::select(&common::F32_EXTREMES[..]).prop_map(Some),
         1 => proptest::num::f32::ANY.prop_map(Some),
         1 => (-1e3f32..1e3).prop_map(Some),
     ]

@@ -138,6 +138,16 @@ impl Scene {
             }
             .map_err(|e| lib(&format!("block[{i}]"), e))?;
         }
+        for (i, o) in self.file.inflow.iter().enumerate() {
+            fluid
+                .add_open_boundary(o.open_boundary())
+                .map_err(|e| lib(&format!("inflow[{i}]"), e))?;
+        }
+        for (i, o) in self.file.outflow.iter().enumerate() {
+            fluid
+                .add_open_boundary(o.open_boundary())
+                .map_err(|e| lib(&format!("outflow[{i}]"), e))?;
+        }
 
         let mut bodies = Vec::with_capacity(self.file.body.len());
         for (i, b) in self.file.body.iter().enumerate() {
@@ -282,6 +292,11 @@ impl Scene {
         for e in &self.file.emitter {
             let p = v3(e.position);
             add(p - Vector::splat(e.radius), p + Vector::splat(e.radius));
+        }
+        let openings = self.file.inflow.iter().map(|o| o.open_boundary());
+        for b in openings.chain(self.file.outflow.iter().map(|o| o.open_boundary())) {
+            let r = b.half_width.max(b.half_height) + b.depth.unwrap_or(0.0);
+            add(b.center - Vector::splat(r), b.center + Vector::splat(r));
         }
         for (_, c) in physics.colliders.iter() {
             let aabb = c.compute_aabb();

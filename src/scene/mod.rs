@@ -349,6 +349,15 @@ impl Scene {
                 let area = std::f64::consts::PI * (e.radius as f64).powi(2);
                 ((stop - start).max(0.0) * speed * area / s.powi(3)).ceil() as u64
             })
+            .chain(self.file.inflow.iter().map(|o| {
+                // the buffer (at most twice the support, 2.4 spacings, deep or as given) and
+                // what the opening lets in over the run
+                let b = o.open_boundary();
+                let area = 4.0 * (b.half_width as f64 + s) * (b.half_height as f64 + s);
+                let depth = b.depth.map_or(5.0 * s, |d| d as f64 + s);
+                let speed = v3(o.velocity).length() as f64;
+                (area * (depth + speed * self.duration) / s.powi(3)).ceil() as u64
+            }))
             .fold(0u64, u64::saturating_add);
         let mut area = 0.0f64;
         for t in &self.file.tank {
@@ -713,10 +722,10 @@ fn resolve(file: SceneFile, origin: &str, src: &str) -> FResult<Scene> {
             finite3(&format!("block[{i}].velocity"), v)?;
         }
     }
-    if file.block.is_empty() && file.emitter.is_empty() {
+    if file.block.is_empty() && file.emitter.is_empty() && file.inflow.is_empty() {
         return Err(ferr(
             "block",
-            "the scene has no fluid: add a [[block]] or an [[emitter]]",
+            "the scene has no fluid: add a [[block]], an [[emitter]] or an [[inflow]]",
         ));
     }
 
@@ -1124,6 +1133,24 @@ fn resolve(file: SceneFile, origin: &str, src: &str) -> FResult<Scene> {
     }
     for (i, d) in file.drain.iter().enumerate() {
         check_box(&format!("drain[{i}]"), d.min, d.max)?;
+    }
+    let support = crate::kernel::CubicSpline::new(spacing).support();
+    let openings = (file.inflow.iter().map(|o| ("inflow", o.open_boundary())))
+        .enumerate()
+        .chain((file.outflow.iter().map(|o| ("outflow", o.open_boundary()))).enumerate());
+    for (i, (kind, b)) in openings {
+        // the library's `center` is the file's `position`
+        b.validate(&format!("{kind}[{i}]"), spacing, support)
+            .map_err(|e| match e {
+                SphError::InvalidParameter { field, reason } => {
+                    let field = match field.strip_suffix(".center") {
+                        Some(head) => format!("{head}.position"),
+                        None => field,
+                    };
+                    ferr(field, reason)
+                }
+                e => lib_err(e),
+            })?;
     }
 
     // probes

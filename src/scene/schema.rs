@@ -95,6 +95,12 @@ pub struct SceneFile {
     /// Drains (regions that remove fluid).
     #[serde(default)]
     pub drain: Vec<DrainSpec>,
+    /// Inflows (open boundaries that feed fluid in).
+    #[serde(default)]
+    pub inflow: Vec<InflowSpec>,
+    /// Outflows (open boundaries that let fluid out).
+    #[serde(default)]
+    pub outflow: Vec<OutflowSpec>,
     /// Probes written to `probes.csv`.
     #[serde(default)]
     pub probe: Vec<ProbeSpec>,
@@ -467,6 +473,86 @@ pub struct DrainSpec {
     /// Upper corner, m.
     #[serde(deserialize_with = "vec3::exact")]
     pub max: Vec3,
+}
+
+/// `[[inflow]]`: a rectangular opening through which fluid enters at a prescribed velocity
+/// ([`crate::OpenBoundary`]).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InflowSpec {
+    /// Centre of the opening, m.
+    #[serde(deserialize_with = "vec3::exact")]
+    pub position: Vec3,
+    /// Velocity of the fluid through it, m/s (its direction is the opening's normal).
+    #[serde(deserialize_with = "vec3::exact")]
+    pub velocity: Vec3,
+    /// Half the opening's width, m.
+    pub half_width: f32,
+    /// Half the opening's height, m.
+    pub half_height: f32,
+    /// Direction of the opening's height (+y; +x for a flow along y).
+    #[serde(default, deserialize_with = "vec3::optional")]
+    pub up: Option<Vec3>,
+    /// Depth of the buffer behind the opening, m (twice the kernel support).
+    pub depth: Option<f32>,
+}
+
+/// `[[outflow]]`: a rectangular opening through which fluid leaves ([`crate::OpenBoundary`]).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutflowSpec {
+    /// Centre of the opening, m.
+    #[serde(deserialize_with = "vec3::exact")]
+    pub position: Vec3,
+    /// Direction of the flow out through it.
+    #[serde(deserialize_with = "vec3::exact")]
+    pub direction: Vec3,
+    /// Half the opening's width, m.
+    pub half_width: f32,
+    /// Half the opening's height, m.
+    pub half_height: f32,
+    /// Direction of the opening's height (+y; +x for a flow along y).
+    #[serde(default, deserialize_with = "vec3::optional")]
+    pub up: Option<Vec3>,
+    /// Depth of the buffer beyond the opening, m (twice the kernel support).
+    pub depth: Option<f32>,
+}
+
+/// An opening's builder with the file's optional `up` and `depth`.
+fn open_boundary(
+    mut b: crate::OpenBoundaryBuilder,
+    up: Option<Vec3>,
+    depth: Option<f32>,
+) -> crate::OpenBoundary {
+    if let Some(up) = up {
+        b = b.up(super::v3(up));
+    }
+    if let Some(d) = depth {
+        b = b.depth(d);
+    }
+    b.build()
+}
+
+impl InflowSpec {
+    /// The library's open boundary.
+    pub fn open_boundary(&self) -> crate::OpenBoundary {
+        let b =
+            crate::OpenBoundaryBuilder::inflow(super::v3(self.position), super::v3(self.velocity))
+                .half_extents(self.half_width, self.half_height);
+        open_boundary(b, self.up, self.depth)
+    }
+}
+
+impl OutflowSpec {
+    /// The library's open boundary.
+    pub fn open_boundary(&self) -> crate::OpenBoundary {
+        let b = crate::OpenBoundaryBuilder::outflow(
+            super::v3(self.position),
+            super::v3(self.direction),
+        )
+        .half_extents(self.half_width, self.half_height);
+        open_boundary(b, self.up, self.depth)
+    }
 }
 
 /// Values of `probe.kind`.

@@ -68,6 +68,10 @@ pub struct FluidSnapshot {
     /// bits)` (absent in older snapshots: none).
     #[serde(default)]
     resting: Vec<(u32, u32, [u64; 6])>,
+    /// Each open boundary's state: the inflow's layer phase (bits) and the particles it added
+    /// or removed; `None` for removed ones (absent in older snapshots: none).
+    #[serde(default)]
+    open: Vec<Option<(u64, u64, u64)>>,
 }
 
 const VERSION: u32 = 1;
@@ -124,6 +128,14 @@ impl FluidWorld {
             active: self.active.slots.clone(),
             pending: self.active.pending.clone(),
             resting: self.resting_entries(),
+            open: self
+                .open
+                .iter()
+                .map(|o| {
+                    o.as_ref()
+                        .map(|o| (o.phase.to_bits(), o.counts.added, o.counts.removed))
+                })
+                .collect(),
             boundaries: self
                 .boundary
                 .objects
@@ -192,6 +204,21 @@ impl FluidWorld {
                     "has {} boundary objects, the world {}: restore into a world built the same way",
                     s.boundaries.len(),
                     self.boundary.objects.len()
+                ),
+            ));
+        }
+        if s.open.len() != self.open.len()
+            || s.open
+                .iter()
+                .zip(&self.open)
+                .any(|(a, b)| a.is_some() != b.is_some())
+        {
+            return Err(SphError::invalid(
+                "snapshot.open",
+                format!(
+                    "has {} open boundaries, the world {}: restore into a world built the same way",
+                    s.open.len(),
+                    self.open.len()
                 ),
             ));
         }
@@ -288,6 +315,13 @@ impl FluidWorld {
                 center_of_mass: Vector::new(f[13], f[14], f[15]),
             };
             b.moving = *moving;
+        }
+        for (o, saved) in self.open.iter_mut().zip(&s.open) {
+            if let (Some(o), Some((phase, added, removed))) = (o.as_mut(), saved) {
+                o.phase = f64::from_bits(*phase);
+                o.counts.added = *added;
+                o.counts.removed = *removed;
+            }
         }
         self.boundary.n_moving = self
             .boundary

@@ -39,6 +39,27 @@ impl Rng {
     }
 }
 
+/// The extreme `f32` values the property tests draw from (`tests/prop_params.rs`,
+/// `tests/prop_open_boundary.rs`).
+pub const F32_EXTREMES: [f32; 16] = [
+    f32::NAN,
+    f32::INFINITY,
+    f32::NEG_INFINITY,
+    0.0,
+    -0.0,
+    f32::MIN_POSITIVE,
+    1e-40,
+    -1e-40,
+    f32::MAX,
+    -f32::MAX,
+    1e30,
+    -1e30,
+    -1.0,
+    1e-30,
+    f32::EPSILON,
+    1.0,
+];
+
 /// A rayon pool with `n` threads.
 pub fn pool(n: usize) -> Arc<rayon::ThreadPool> {
     Arc::new(

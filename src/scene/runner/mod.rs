@@ -135,11 +135,17 @@ pub struct FrameRecord {
     /// Wall time of the solid pass (particles put back out of colliders), s.
     #[serde(default)]
     pub solids_s: f64,
+    /// Particles the inflows (`[[inflow]]`) added during the frame.
+    #[serde(default)]
+    pub inflow: u64,
+    /// Particles the outflows (`[[outflow]]`) removed during the frame.
+    #[serde(default)]
+    pub outflow: u64,
 }
 
 impl FrameRecord {
     /// The CSV header of `stats.csv`, which is also the field order.
-    pub const COLUMNS: [&'static str; 27] = [
+    pub const COLUMNS: [&'static str; 29] = [
         "time",
         "dt",
         "substeps",
@@ -167,6 +173,8 @@ impl FrameRecord {
         "neighbor_rebuilds",
         "classify_s",
         "solids_s",
+        "inflow",
+        "outflow",
     ];
 
     /// The columns [`crate::io::plot_statistics`] draws.
@@ -497,6 +505,8 @@ impl SceneRunner {
                 line.sleep_energy_removed += f.sleep_energy_removed;
                 line.fixed_dt_clamped += f.fixed_dt_clamped as u64;
                 line.escaped += f.escaped;
+                line.inflow += f.inflow;
+                line.outflow += f.outflow;
                 if f.substeps == 0 {
                     break;
                 }

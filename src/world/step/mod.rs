@@ -40,12 +40,14 @@ impl FluidWorld {
         let rebuilt = stage(&mut t.neighbors, || self.neighbour_stage());
         stage(&mut t.density, || self.density_stage(&eqs));
         let a_max = stage(&mut t.forces, || self.force_stage(&eqs))?;
+        stage(&mut t.forces, || self.prescribe_open_buffers());
         let (dt, limit) = stage(&mut t.time_step, || {
             self.time_step_stage(c_s, a_max, max_dt)
         });
         let v_max = stage(&mut t.integrate, || self.integrate_stage(dt, a_max))?;
         let solids = stage(&mut t.solids, || self.solid_stage(dt))?;
         let escaped = stage(&mut t.finish, || self.escape_stage())?;
+        let open = stage(&mut t.finish, || self.open_flow_stage(dt))?;
         let counts = stage(&mut t.finish, || self.finish_stage(dt, v_max, &solids));
         let (stopped, m) = (self.active.stopped, self.particle_mass() as f64);
         Ok(StepStats {
@@ -63,6 +65,8 @@ impl FluidWorld {
             fixed_dt_clamped: self.solver.fixed_dt.is_some()
                 && matches!(limit, DtLimit::Cfl | DtLimit::Force | DtLimit::Viscous),
             escaped,
+            inflow: open.added,
+            outflow: open.removed,
             stopped: stopped.count,
             sleep_energy_removed: stopped.half_v2 * m,
             sleep_momentum_removed: Vector::new(
