@@ -326,6 +326,39 @@ fn positive(field: &str, v: f32) -> SphResult<()> {
     Ok(())
 }
 
+/// `v` within `lo..=hi` (finite); the error says why the range is what it is.
+fn within(field: &str, v: f32, lo: f32, hi: f32, why: &str) -> SphResult<()> {
+    if !(v.is_finite() && v >= lo && v <= hi) {
+        return Err(SphError::invalid(
+            field,
+            format!("must be between {lo} and {hi} ({why}), got {v}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Largest rest density accepted, kg/m³ (a hundred times osmium's 22,590).
+pub const MAX_REST_DENSITY: f32 = 1e6;
+/// Smallest rest density accepted, kg/m³ (a thousandth of air's).
+pub const MIN_REST_DENSITY: f32 = 1e-3;
+/// Largest Tait exponent accepted (water's is 7; gases' between 1 and 5/3).
+pub const MAX_GAMMA: f32 = 20.0;
+/// Largest repulsion coefficient accepted (the calibrated one is 0.001, a scene's 0.1).
+pub const MAX_REPULSION_K: f32 = 1e3;
+/// Smallest particle spacing accepted, m (10 µm; below it the particle mass and the kernel's
+/// normalisation leave f32's range).
+pub const MIN_SPACING: f32 = 1e-5;
+/// Largest fixed speed of sound accepted, m/s (ten times steel's).
+pub const MAX_SPEED_OF_SOUND: f32 = 6e4;
+/// Largest speed-of-sound factor accepted (the presets use 7 to 15).
+pub const MAX_SOUND_FACTOR: f32 = 1e3;
+/// Largest artificial viscosity α accepted (the default is 0.02; 1 is already syrup).
+pub const MAX_ALPHA: f32 = 1e3;
+/// Largest kinematic viscosity accepted, m²/s (water's is 1e-6, molten glass's about 10).
+pub const MAX_NU: f32 = 1e3;
+/// Largest gravity accepted, m/s² (a thousand g).
+pub const MAX_GRAVITY: f32 = 1e4;
+
 fn non_negative(field: &str, v: f32) -> SphResult<()> {
     if !v.is_finite() || v < 0.0 {
         return Err(SphError::invalid(
@@ -340,6 +373,12 @@ impl FluidParams {
     /// Checks every field; the error names the first bad one (`fluid.spacing`, ...).
     pub fn validate(&self) -> SphResult<()> {
         positive("fluid.spacing", self.spacing)?;
+        if self.spacing < MIN_SPACING {
+            return Err(SphError::invalid(
+                "fluid.spacing",
+                format!("must be at least {MIN_SPACING} m, got {}", self.spacing),
+            ));
+        }
         if self.spacing > MAX_SPACING {
             return Err(SphError::invalid(
                 "fluid.spacing",
@@ -347,19 +386,75 @@ impl FluidParams {
             ));
         }
         positive("fluid.rest_density", self.rest_density)?;
+        within(
+            "fluid.rest_density",
+            self.rest_density,
+            MIN_REST_DENSITY,
+            MAX_REST_DENSITY,
+            "kg/m³; beyond them the pressure or the particle mass leaves f32's range",
+        )?;
         positive("fluid.gamma", self.gamma)?;
+        within(
+            "fluid.gamma",
+            self.gamma,
+            1.0,
+            MAX_GAMMA,
+            "the Tait exponent: 7 for water, 1 to 5/3 for gases; below 1 the stiffness ρ₀c²/γ and \
+             (ρ/ρ₀)^γ overflow",
+        )?;
         match self.speed_of_sound {
-            SpeedOfSound::Auto { factor } => positive("fluid.speed_of_sound.auto.factor", factor)?,
-            SpeedOfSound::Fixed(c) => positive("fluid.speed_of_sound.fixed", c)?,
+            SpeedOfSound::Auto { factor } => {
+                positive("fluid.speed_of_sound.auto.factor", factor)?;
+                within(
+                    "fluid.speed_of_sound.auto.factor",
+                    factor,
+                    0.0,
+                    MAX_SOUND_FACTOR,
+                    "the presets use 7 to 15",
+                )?
+            }
+            SpeedOfSound::Fixed(c) => {
+                positive("fluid.speed_of_sound.fixed", c)?;
+                within(
+                    "fluid.speed_of_sound.fixed",
+                    c,
+                    0.0,
+                    MAX_SPEED_OF_SOUND,
+                    "m/s, ten times steel's",
+                )?
+            }
         }
         match self.viscosity {
             Viscosity::Artificial { alpha } => {
-                non_negative("fluid.viscosity.artificial.alpha", alpha)?
+                non_negative("fluid.viscosity.artificial.alpha", alpha)?;
+                within(
+                    "fluid.viscosity.artificial.alpha",
+                    alpha,
+                    0.0,
+                    MAX_ALPHA,
+                    "the default is 0.02",
+                )?
             }
-            Viscosity::Kinematic { nu } => non_negative("fluid.viscosity.kinematic.nu", nu)?,
+            Viscosity::Kinematic { nu } => {
+                non_negative("fluid.viscosity.kinematic.nu", nu)?;
+                within(
+                    "fluid.viscosity.kinematic.nu",
+                    nu,
+                    0.0,
+                    MAX_NU,
+                    "m²/s; water's is 1e-6, molten glass's about 10",
+                )?
+            }
         }
         if let NegativePressure::Repulsive { k, .. } = self.negative_pressure {
             non_negative("fluid.negative_pressure.repulsive.k", k)?;
+            within(
+                "fluid.negative_pressure.repulsive.k",
+                k,
+                0.0,
+                MAX_REPULSION_K,
+                "larger ones overflow the repulsive force",
+            )?;
         }
         Ok(())
     }

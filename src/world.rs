@@ -150,12 +150,7 @@ impl FluidWorldBuilder {
         self.fluid.validate()?;
         self.solver.validate()?;
         self.sleep.validate()?;
-        if !self.gravity.is_finite() {
-            return Err(SphError::invalid(
-                "gravity",
-                format!("must be finite, got {:?}", self.gravity),
-            ));
-        }
+        check_gravity(self.gravity)?;
         if self.solver.periodic.is_on() {
             let support = CubicSpline::new(self.fluid.spacing).support();
             self.solver
@@ -191,6 +186,27 @@ impl FluidWorldBuilder {
             open: Vec::new(),
         })
     }
+}
+
+/// Gravity must be finite and at most [`crate::params::MAX_GRAVITY`] (its square enters the
+/// speed of sound and the pressure).
+fn check_gravity(g: Vector) -> SphResult<()> {
+    if !g.is_finite() {
+        return Err(SphError::invalid(
+            "gravity",
+            format!("must be finite, got {g:?}"),
+        ));
+    }
+    if g.length() > crate::params::MAX_GRAVITY {
+        return Err(SphError::invalid(
+            "gravity",
+            format!(
+                "must be at most {} m/s² (a thousand g) in magnitude, got {g:?}",
+                crate::params::MAX_GRAVITY
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// A weakly compressible SPH fluid with its boundaries.
@@ -287,12 +303,7 @@ impl FluidWorld {
     /// Sets the gravity acceleration (m/s²) for the following steps. The speed of sound, once
     /// resolved from the first step's gravity ([`SpeedOfSound::Auto`]), is kept.
     pub fn set_gravity(&mut self, g: Vector) -> SphResult<()> {
-        if !g.is_finite() {
-            return Err(SphError::invalid(
-                "gravity",
-                format!("must be finite, got {g:?}"),
-            ));
-        }
+        check_gravity(g)?;
         self.gravity = g;
         Ok(())
     }

@@ -15,13 +15,11 @@
 //! against `wake_speed`, `sleep` with periodic axes). A step that succeeds leaves every
 //! particle finite.
 //!
-//! One more outcome is tallied apart: the builders accept some finite extremes (a `gamma` or a
-//! `rest_density` near 1e-38, a repulsion `k` of 1e30, a gravity of 1e30) whose first step
-//! overflows; the step's guard then refuses it with [`SphError::NonFinite`] (the world left as
-//! it was), which names the particle and the quantity but not the parameter. That is accepted
-//! here only when some value of the input lies outside 10^±3 of its default, and the world
-//! must be unchanged; docs/stability.md records it (the bounds belong in
-//! `FluidParams::validate` and `SolverParams::validate`, src/params.rs).
+//! A step refused by the non-finite guard ([`SphError::NonFinite`], which names the particle,
+//! not the parameter) fails the test: the validation bounds the parameters whose finite
+//! extremes overflowed the first step (a `gamma` or a `rest_density` near 1e-38, a repulsion
+//! `k`, a speed of sound or a viscosity of 1e30, a spacing of 1e-30, a gravity of 1e30: 109 of
+//! these inputs before the bounds), so that such input is refused naming the field.
 //!
 //! The inputs come from a fixed seed, so CI sees the same ones every run.
 
@@ -416,9 +414,6 @@ enum Outcome {
     RefusedByBuild,
     RefusedByGeometry,
     RefusedByStep,
-    /// The step's guard refused a non-finite state ([`SphError::NonFinite`], the world left as
-    /// it was): an error, but one naming the particle and the quantity, not the parameter.
-    NonFiniteStep,
     Stepped,
 }
 
@@ -501,20 +496,13 @@ fn run_one(p: &Params) -> Result<(Outcome, String), String> {
             {
                 return Err(format!("the refused step changed the world: {e}"));
             }
-            let extreme = p.extreme_fields();
-            if extreme.is_empty() {
-                return Err(format!(
-                    "a non-finite step from values all within 10^±3 of the defaults: {e}"
-                ));
-            }
-            // tallied by the fields (without their values)
-            let names: Vec<&str> = extreme
-                .iter()
-                .map(|f| f.split(" = ").next().unwrap_or(f))
-                .collect();
-            Ok((
-                Outcome::NonFiniteStep,
-                format!("non-finite step with {}", names.join(" + ")),
+            // the validation's bounds (src/params.rs: rest density, gamma, repulsion k, speed of
+            // sound, viscosity, spacing, gravity) refuse every extreme that used to overflow here
+            // (109 of these 10,000 inputs before them), naming the field
+            Err(format!(
+                "a step overflowed instead of the parameters being refused (extreme fields: \
+                 {:?}): {e}",
+                p.extreme_fields()
             ))
         }
         Err(e) => {
