@@ -224,11 +224,7 @@ impl OpenBoundary {
         if let OpenBoundaryKind::Inflow { .. } = self.kind {
             // the inflow fills its buffer at once: refuse one that would not fit in the ids
             let limit = u32::MAX as f64;
-            let count = |half: f32| {
-                ((2.0 * half as f64 / spacing as f64) + 1e-3)
-                    .floor()
-                    .max(1.0)
-            };
+            let count = |half: f32| lattice_count(half, spacing);
             let per_layer = count(self.half_height) * count(self.half_width);
             if per_layer > limit {
                 return Err(SphError::invalid(
@@ -292,7 +288,7 @@ impl OpenBoundary {
     /// One layer's offsets (`up`, side) on the square lattice of `spacing` covering the
     /// rectangle with whole cells, centred.
     pub(crate) fn layer_offsets(&self, spacing: f32) -> Vec<(f32, f32)> {
-        let count = |half: f32| ((2.0 * half / spacing) + 1e-3).floor().max(1.0) as usize;
+        let count = |half: f32| lattice_count(half, spacing) as usize;
         let (ny, nz) = (count(self.half_height), count(self.half_width));
         let mut out = Vec::with_capacity(ny * nz);
         for j in 0..ny {
@@ -305,4 +301,12 @@ impl OpenBoundary {
         }
         out
     }
+}
+
+/// Lattice points across an opening of half extent `half`: whole cells of `spacing`, at least
+/// one (in f64, so that an opening too large for the ids is counted, not overflowed).
+fn lattice_count(half: f32, spacing: f32) -> f64 {
+    ((2.0 * half as f64 / spacing as f64) + 1e-3)
+        .floor()
+        .max(1.0)
 }

@@ -335,14 +335,7 @@ impl RapierCoupling {
                     if let Some(r) = entry.sampled_region {
                         let (lo, hi) =
                             (Vector::new(r[0], r[1], r[2]), Vector::new(r[3], r[4], r[5]));
-                        let opts =
-                            SamplingOptions::new(fluid.fluid_params().spacing).with_region(lo, hi);
-                        let samples = self
-                            .sample_cache
-                            .samples(c.shared_shape(), &opts)
-                            .map_err(|e| name_collider(e, h))?;
-                        entry.samples = samples.len();
-                        fluid.set_boundary_samples(entry.boundary, samples)?;
+                        resample_region(&mut self.sample_cache, fluid, entry, c, h, lo, hi)?;
                     }
                     continue;
                 }
@@ -408,14 +401,7 @@ impl RapierCoupling {
             let (glo, ghi) = *grown_region.get_or_insert_with(|| grow_bounds(flo, fhi, spacing));
             let (nlo, nhi) = local_box(&pose, glo, ghi);
             let (nlo, nhi) = (nlo.min(rlo), nhi.max(rhi));
-            let opts = SamplingOptions::new(spacing).with_region(nlo, nhi);
-            let samples = self
-                .sample_cache
-                .samples(c.shared_shape(), &opts)
-                .map_err(|e| name_collider(e, h))?;
-            e.samples = samples.len();
-            e.sampled_region = Some([nlo.x, nlo.y, nlo.z, nhi.x, nhi.y, nhi.z]);
-            fluid.set_boundary_samples(e.boundary, samples)?;
+            resample_region(&mut self.sample_cache, fluid, e, c, h, nlo, nhi)?;
         }
         Ok(())
     }
@@ -616,6 +602,27 @@ fn grow_bounds(lo: Vector, hi: Vector, spacing: f32) -> (Vector, Vector) {
 fn fluid_region(fluid: &FluidWorld) -> Option<(Vector, Vector)> {
     let s = fluid.fluid_params().spacing;
     fluid_bounds(fluid).map(|(lo, hi)| grow_bounds(lo, hi, s))
+}
+
+/// Samples the part `lo..hi` (in the collider's frame) of a mesh or heightfield collider and
+/// puts the samples in place of its boundary object's (keeping its handle), as grown and as
+/// restored from a checkpoint.
+fn resample_region(
+    cache: &mut super::sample_cache::SampleCache,
+    fluid: &mut FluidWorld,
+    entry: &mut CoupledCollider,
+    c: &Collider,
+    h: ColliderHandle,
+    lo: Vector,
+    hi: Vector,
+) -> SphResult<()> {
+    let opts = SamplingOptions::new(fluid.fluid_params().spacing).with_region(lo, hi);
+    let samples = cache
+        .samples(c.shared_shape(), &opts)
+        .map_err(|e| name_collider(e, h))?;
+    entry.samples = samples.len();
+    entry.sampled_region = Some([lo.x, lo.y, lo.z, hi.x, hi.y, hi.z]);
+    fluid.set_boundary_samples(entry.boundary, samples)
 }
 
 /// Meshes, heightfields and compounds: sampled only near the fluid (they may be large).
