@@ -73,6 +73,24 @@ enum Command {
         /// Folder written by `run`.
         dir: PathBuf,
     },
+    /// Measure the price of each speed/accuracy knob on reference scenes (the default scene,
+    /// Martin & Moyce, the tensile dam break; the 50k sleep curves are read, not re-run) and
+    /// write OUT/tradeoffs.md with PNG plots (docs/tradeoffs.md says how long it takes).
+    Study {
+        /// Folder for tradeoffs.md and the plots (created).
+        #[arg(long, default_value = "docs")]
+        out: PathBuf,
+        /// Reduced sizes and durations: a smoke test (seconds); its figures mean nothing.
+        #[arg(long)]
+        smoke: bool,
+        /// Cases run at once, each on one thread (default: the --threads value, else all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Folder of the 50k sleep trade curves (trade_50k.md, trade_50k_b.md); "none" leaves
+        /// that table out.
+        #[arg(long, default_value = "docs/bench/trade_323ace0")]
+        sleep_curves: String,
+    },
     /// Benchmark the solver and print the figures.
     Bench {
         /// Scene to benchmark (settled-bodies and harbor: the harbour of docs/sleeping.md, a
@@ -238,6 +256,26 @@ fn main() -> ExitCode {
             }
         }
         Command::Plot { dir } => cli::plot(&dir),
+        Command::Study {
+            out,
+            smoke,
+            jobs,
+            sleep_curves,
+        } => {
+            let jobs = jobs
+                .or(cli.threads)
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            if jobs == 0 {
+                eprintln!("error: --jobs must be at least 1");
+                return ExitCode::from(2);
+            }
+            cli::study::study(&cli::study::StudyOptions {
+                out,
+                smoke,
+                jobs,
+                sleep_curves: (sleep_curves != "none").then(|| PathBuf::from(sleep_curves)),
+            })
+        }
         Command::Compare { a, b } => cli::bench::compare(&a, &b),
         Command::Bench {
             scene,

@@ -8,6 +8,7 @@ pub mod bench;
 pub mod corner;
 pub mod harbor;
 pub mod partly;
+pub mod study;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use sleepy_sph::io;

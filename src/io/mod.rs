@@ -12,6 +12,7 @@
 //! | [`write_preview_png`] | orthographic splat view ([`render_preview`]) as an RGB PNG |
 //! | [`write_stats_csv`] | the statistics table as CSV with a header row |
 //! | [`plot_statistics`] | PNG line plots of the statistics table |
+//! | [`plot_scatter`] | a PNG scatter plot with labelled points (the trade-off study) |
 //!
 //! Every file is written through [`write_atomic`]: the bytes go to a temporary file in the same
 //! directory, which is flushed, synced and renamed over the target only once complete, so an
@@ -38,6 +39,7 @@ mod atomic;
 mod plot;
 mod ply;
 mod preview;
+mod scatter;
 mod vtk;
 
 use crate::math::Vector;
@@ -52,6 +54,7 @@ pub use preview::{
     ColorBy, OrientedBox, PreviewImage, PreviewOptions, Segment, SplatSize, StateColors, View,
     ViewAxis, encode_png, render_preview, speed_color, write_png, write_preview_png,
 };
+pub use scatter::{ScatterPoint, plot_scatter};
 pub use vtk::{write_vtk, write_vtk_mesh, write_vtk_series};
 
 /// Sleep state code of an awake particle in [`FrameData::states`].

@@ -266,7 +266,7 @@ struct PlotSpec {
 }
 
 /// Registers the bundled font as plotters' "sans-serif" family, once.
-fn register_font() -> Result<(), String> {
+pub(super) fn register_font() -> Result<(), String> {
     static DONE: OnceLock<bool> = OnceLock::new();
     let ok = *DONE.get_or_init(|| {
         plotters::style::register_font(
@@ -284,7 +284,7 @@ fn register_font() -> Result<(), String> {
 }
 
 /// A range that contains all finite `values`, padded by 5 %, never empty.
-fn padded_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+pub(super) fn padded_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
@@ -302,7 +302,7 @@ fn padded_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// Compact tick label.
-fn tick(v: &f64) -> String {
+pub(super) fn tick(v: &f64) -> String {
     let a = v.abs();
     if a == 0.0 {
         "0".to_string()

@@ -1,6 +1,6 @@
 //! Building a [`Scene`] into a [`FluidWorld`] and a Rapier [`PhysicsWorld`].
 
-use super::schema::{BodyKind, CouplingKind, MotionSpec, ShapeKind};
+use super::schema::{BodyKind, CouplingKind, MotionSpec, ShapeKind, WallsKind};
 use super::{Scene, SceneError, v3};
 use crate::coupling::{
     CoupledFrame, CouplingMode, CouplingOptions, RapierCoupling, box_tank_colliders,
@@ -103,10 +103,12 @@ impl Scene {
             };
             let (lo, hi) = (v3(t.min), v3(t.max));
             let closed = t.closed.unwrap_or(false);
-            if closed {
-                fluid.add_closed_box(lo, hi, opts)
+            if t.walls == Some(WallsKind::WallWeight) {
+                fluid.add_wall_box_tank(lo, hi)
+            } else if closed {
+                fluid.add_closed_box(lo, hi, opts).map(|_| ())
             } else {
-                fluid.add_box_tank(lo, hi, opts)
+                fluid.add_box_tank(lo, hi, opts).map(|_| ())
             }
             .map_err(|e| lib(&format!("tank[{i}]"), e))?;
             // the tank's colliders in scene (local) coordinates on a fixed body at the origin

@@ -465,6 +465,9 @@ fn block_lattice(b: &BlockSpec, s: f64) -> f64 {
 
 /// Wetted area of a tank's inner faces, m².
 fn tank_area(t: &TankSpec) -> f64 {
+    if t.walls == Some(WallsKind::WallWeight) {
+        return 0.0;
+    }
     let e = v3(t.max) - v3(t.min);
     let (x, y, z) = (e.x as f64, e.y as f64, e.z as f64);
     2.0 * (x * y + y * z) + x * z * if t.closed == Some(true) { 2.0 } else { 1.0 }
@@ -715,6 +718,20 @@ fn resolve(file: SceneFile, origin: &str, src: &str) -> FResult<Scene> {
         check_box(&format!("tank[{i}]"), t.min, t.max)?;
         non_negative(&format!("tank[{i}].fluid_friction"), t.fluid_friction)?;
         non_negative(&format!("tank[{i}].friction"), t.friction)?;
+        if t.walls == Some(WallsKind::WallWeight) {
+            if t.closed == Some(true) {
+                return Err(ferr(
+                    format!("tank[{i}].walls"),
+                    "wall_weight tanks are open-top: remove `closed` or use sampled walls",
+                ));
+            }
+            if t.fluid_friction.is_some_and(|f| f != 0.0) {
+                return Err(ferr(
+                    format!("tank[{i}].walls"),
+                    "wall_weight walls are free-slip: remove `fluid_friction` or use sampled walls",
+                ));
+            }
+        }
     }
     for (i, b) in file.block.iter().enumerate() {
         check_box(&format!("block[{i}]"), b.min, b.max)?;

@@ -303,6 +303,19 @@ pub struct TankSpec {
     pub fluid_friction: Option<f32>,
     /// Rapier friction of the walls against bodies (0.5).
     pub friction: Option<f32>,
+    /// How the fluid feels the walls: `sampled` (Akinci boundary samples, the default) or
+    /// `wall_weight` (Harada's wall-weight planes, open-top and free-slip only).
+    pub walls: Option<WallsKind>,
+}
+
+/// Values of `tank.walls`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WallsKind {
+    /// Boundary samples (Akinci et al. 2012) with the tank's solid behind them.
+    Sampled,
+    /// Wall-weight planes (Harada et al. 2007): no samples.
+    WallWeight,
 }
 
 /// `[[block]]`: fluid on a lattice filling `min..max`.
