@@ -23,10 +23,11 @@
 //!   `docs/sleeping.md` (`docs/bench/trade_323ace0/trade_50k*.md`) are read and tabulated.
 
 use super::CliResult;
-use super::corner::{height_map_cells, thread_cpu_s};
+use super::corner::thread_cpu_s;
 use sleepy_sph::FluidWorld;
 use sleepy_sph::io::{ScatterPoint, plot_scatter, write_atomic};
 use sleepy_sph::math::Vector;
+use sleepy_sph::probes::{Probe, ProbeSampler, ProbeValue};
 use sleepy_sph::scene::{DEFAULT_SCENE, Scene, SceneRunner};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -63,6 +64,9 @@ max = [0.12, 0.24, 0.06]
 [output]
 fps = 50
 "#;
+
+/// The line of `tradeoffs.md` after which the text is written by hand: a new study keeps it.
+pub const NOTES_MARKER: &str = "<!-- notes: the text below is kept when the study is run again -->";
 
 /// Options of `sleepy-sph study`.
 #[derive(Debug, Clone)]
@@ -312,6 +316,28 @@ fn scene_of(c: &Case, smoke: bool) -> Result<Scene, String> {
     Ok(scene)
 }
 
+/// What makes two cases the same run: the resolved parameters, not how the file spelt them
+/// (the `accurate` preset is the reference's CFL row at 0.3).
+fn resolved_key(s: &Scene) -> String {
+    format!(
+        "{:?}",
+        (
+            &s.fluid,
+            &s.solver,
+            &s.sleep,
+            s.duration,
+            s.block_jitter,
+            s.output.fps,
+            s.gravity,
+            &s.file.rapier,
+            &s.file.tank,
+            &s.file.block,
+            &s.file.body,
+            s.spacing(),
+        )
+    )
+}
+
 /// Rows `(x, y)` of a CSV table of `tests/data` (comment lines start with `#`, one header).
 fn table(text: &str) -> Vec<(f64, f64)> {
     text.lines()
@@ -399,7 +425,8 @@ fn close_pairs(world: &FluidWorld, s: f32) -> (usize, f32) {
 /// A `dam_break` run at one of its 0.1-s marks.
 #[derive(Debug, Clone, Default)]
 struct Sample {
-    /// Height map (spacings), row-major in z.
+    /// Water heights (spacings) at the centres of the height map's columns, row-major in z:
+    /// wave gauges ([`sleepy_sph::probes::water_height`]), so spray does not count.
     heights: Vec<f32>,
     /// Values of the height probes, m.
     probes: Vec<f64>,
@@ -467,6 +494,23 @@ fn drive(scene: &Scene, c: &Case, out: &mut Outcome) -> Result<(), String> {
         (((tank_hi.0 - tank_lo.0) / (2.0 * s)).round() as usize).max(1),
         (((tank_hi.1 - tank_lo.1) / (2.0 * s)).round() as usize).max(1),
     );
+    // wave gauges at the columns' centres: drops and spray above the water do not count
+    let floor = scene.file.tank.first().map_or(0.0, |t| t.min[1]);
+    let (dx, dz) = (
+        (tank_hi.0 - tank_lo.0) / cells.0 as f32,
+        (tank_hi.1 - tank_lo.1) / cells.1 as f32,
+    );
+    let gauges: Vec<Probe> = (0..cells.1)
+        .flat_map(|k| {
+            (0..cells.0).map(move |i| Probe::Height {
+                x: tank_lo.0 + (i as f32 + 0.5) * dx,
+                z: tank_lo.1 + (k as f32 + 0.5) * dz,
+                floor,
+            })
+        })
+        .collect();
+    let mut sampler = ProbeSampler::new(gauges);
+    let mut readings = Vec::new();
     let checkpoints = [0.6, 0.8, 1.0].map(|f| f * duration);
     let (mut next_sample, mut next_check, mut frames) = (0.0f64, 0usize, 0u64);
     while !runner.is_finished() {
@@ -491,7 +535,14 @@ fn drive(scene: &Scene, c: &Case, out: &mut Outcome) -> Result<(), String> {
                         .iter()
                         .map(|b| runner.physics().bodies[b.handle].translation())
                         .collect();
-                    let h = height_map_cells(w, tank_lo, tank_hi, cells);
+                    sampler.sample(w, &mut readings);
+                    let h = readings
+                        .iter()
+                        .map(|r| match r {
+                            ProbeValue::Height(h) => h / s,
+                            _ => f32::NAN,
+                        })
+                        .collect();
                     out.samples.push(Sample {
                         heights: h,
                         probes,
@@ -639,7 +690,13 @@ fn read_curves(dir: &Path) -> Result<(Vec<CurveRow>, Vec<String>), String> {
     Ok((rows, heads))
 }
 
-/// The points `(cpu, error)` not dominated by another (lower or equal in both, lower in one).
+/// CPU times on a shared machine move by about this fraction between identical runs (the
+/// first full study, with another job on the machine, measured 132.9 and 161.2 CPU s for two
+/// cases that are the same run): a point is cheaper than another only by more than this.
+pub const CPU_NOISE: f64 = 0.1;
+
+/// The points `(cpu, error)` not dominated by another: one that costs no more and errs no more,
+/// and is better in one (cheaper by more than [`CPU_NOISE`], or of smaller error).
 fn non_dominated(points: &[(f64, f64)]) -> Vec<bool> {
     points
         .iter()
@@ -648,7 +705,7 @@ fn non_dominated(points: &[(f64, f64)]) -> Vec<bool> {
                 && e.is_finite()
                 && !points
                     .iter()
-                    .any(|&(c2, e2)| c2 <= c && e2 <= e && (c2 < c || e2 < e))
+                    .any(|&(c2, e2)| c2 <= c && e2 <= e && (c2 < c / (1.0 + CPU_NOISE) || e2 < e))
         })
         .collect()
 }
@@ -682,11 +739,19 @@ pub fn study(opts: &StudyOptions) -> CliResult {
     for c in &cases {
         scene_of(c, opts.smoke).map_err(|e| format!("study case {}: {e}", c.label))?;
     }
-    std::fs::create_dir_all(&opts.out).map_err(|e| format!("--out {}: {e}", opts.out.display()))?;
     let curves = match &opts.sleep_curves {
         Some(d) => Some(read_curves(d).map_err(|e| format!("--sleep-curves: {e}"))?),
         None => None,
     };
+    std::fs::create_dir_all(&opts.out).map_err(|e| format!("--out {}: {e}", opts.out.display()))?;
+    // cases whose scenes resolve to the same parameters are one run, reported in each row
+    let keys: Vec<String> = cases
+        .iter()
+        .map(|c| scene_of(c, opts.smoke).map_or_else(|e| e, |s| resolved_key(&s)))
+        .collect();
+    let same_as: Vec<usize> = (0..cases.len())
+        .map(|i| (0..i).find(|&j| keys[j] == keys[i]).unwrap_or(i))
+        .collect();
     let started = Instant::now();
     let n = cases.len();
     let results: Vec<Mutex<Option<Outcome>>> = (0..n).map(|_| Mutex::new(None)).collect();
@@ -709,6 +774,9 @@ pub fn study(opts: &StudyOptions) -> CliResult {
                     if i >= n {
                         break;
                     }
+                    if same_as[i] != i {
+                        continue;
+                    }
                     let c = &cases[i];
                     let o = pool.install(|| run_case(c, opts.smoke));
                     eprintln!(
@@ -726,10 +794,15 @@ pub fn study(opts: &StudyOptions) -> CliResult {
             });
         }
     });
-    let results: Vec<Outcome> = results
+    let mut results: Vec<Outcome> = results
         .into_iter()
         .map(|m| m.into_inner().expect("study result").unwrap_or_default())
         .collect();
+    for i in 0..n {
+        if same_as[i] != i {
+            results[i] = results[same_as[i]].clone();
+        }
+    }
     let failed: Vec<String> = cases
         .iter()
         .zip(&results)
@@ -743,10 +816,18 @@ pub fn study(opts: &StudyOptions) -> CliResult {
         opts,
         &cases,
         &results,
+        &same_as,
         curves.as_ref(),
         started.elapsed().as_secs_f64(),
     )?;
     let path = opts.out.join("tradeoffs.md");
+    // what follows the notes marker in an existing file is the reader's commentary: kept
+    let mut md = md;
+    if let Ok(old) = std::fs::read_to_string(&path) {
+        if let Some(k) = old.find(NOTES_MARKER) {
+            md.push_str(&old[k..]);
+        }
+    }
     write_atomic(&path, |w| w.write_all(md.as_bytes()))
         .map_err(|e| format!("{}: {e}", path.display()))?;
     println!("wrote {}", path.display());
@@ -781,6 +862,7 @@ fn report(
     opts: &StudyOptions,
     cases: &[Case],
     results: &[Outcome],
+    same_as: &[usize],
     curves: Option<&(Vec<CurveRow>, Vec<String>)>,
     wall_s: f64,
 ) -> Result<String, String> {
@@ -822,6 +904,26 @@ fn report(
         "Each knob is varied alone from its scene's reference (the most accurate setting of \
          every knob), so a row's error is that knob's price; the presets are run as shipped.\n"
     );
+    let shared: Vec<String> = (0..cases.len())
+        .filter(|&i| same_as[i] != i)
+        .map(|i| {
+            let j = same_as[i];
+            format!(
+                "`{} / {}` is `{} / {}`",
+                cases[i].scene.name(),
+                cases[i].label,
+                cases[j].scene.name(),
+                cases[j].label
+            )
+        })
+        .collect();
+    if !shared.is_empty() {
+        let _ = writeln!(
+            md,
+            "Rows whose scenes resolve to the same parameters are one run, reported in each: {}.\n",
+            shared.join("; ")
+        );
+    }
 
     // the default scene
     let idx = |scene: RefScene, family: &str| -> Option<usize> {
@@ -837,8 +939,10 @@ fn report(
             "## The default scene (`scenes/dam_break.toml`)\n\n{} particles (spacing {:.4} m), {} s \
              simulated. Reference: the `accurate` preset with CFL 0.2 (no sleeping, speed of \
              sound 15 x free fall, Lockstep coupling, sampled walls, negative pressure clamped): \
-             {:.1} CPU s, {} substeps. Errors against it: the free-surface height map (columns 2 \
-             spacings wide) RMS over every 0.1 s, in spacings; the wall probe's height RMS; the \
+             {:.1} CPU s, {} substeps. Errors against it: the free-surface height map (wave gauges \
+             2 spacings apart, each the height where the water's volume fraction falls below \
+             one half going up from the floor, so that spray does not count) RMS over every \
+             0.1 s, in spacings; the wall probe's height RMS; the \
              largest distance of any of the three boxes from its reference trajectory; density \
              error mean and max over the frames (`max(0, rho/rho0 - 1)`, absolute, not against \
              the reference). A floating-box scene is chaotic: two runs that differ in the last \
@@ -918,8 +1022,10 @@ fn report(
         let _ = writeln!(
             md,
             "\nPareto: a setting is on the front when no other setting of this scene costs no \
-             more CPU and has no larger height-map error (and is better in one). Presets: {}.\n\n\
+             more CPU and has no larger height-map error, and is better in one (cheaper by more \
+             than the machine's {:.0} % noise in CPU time, or of smaller error). Presets: {}.\n\n\
              ![speed-up against height-map error, default scene](tradeoffs_dam_break.png)\n",
+            100.0 * CPU_NOISE,
             presets.join(", ")
         );
         plot_scatter(
@@ -1084,6 +1190,20 @@ mod tests {
             let s = scene_of(&c, true).unwrap_or_else(|e| panic!("{}: {e}", c.label));
             assert!(s.duration > 0.0, "{}", c.label);
         }
+    }
+
+    #[test]
+    fn the_accurate_preset_is_the_reference_at_cfl_0_3() {
+        let all = cases();
+        let key = |family: &str, label: &str| {
+            let c = all
+                .iter()
+                .find(|c| c.scene == RefScene::DamBreak && c.family == family && c.label == label)
+                .unwrap();
+            resolved_key(&scene_of(c, false).unwrap())
+        };
+        assert_eq!(key("preset", "accurate"), key("CFL factor", "cfl 0.3"));
+        assert_ne!(key("preset", "balanced"), key("CFL factor", "cfl 0.4"));
     }
 
     #[test]
