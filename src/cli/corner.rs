@@ -349,28 +349,16 @@ fn record_corner(
 /// with `cells` columns per side, the height of the highest particle in it plus half a spacing
 /// (0 for an empty column), in units of `spacing`.
 pub fn height_map(world: &FluidWorld, lo: (f32, f32), hi: (f32, f32), cells: usize) -> Vec<f32> {
-    height_map_cells(world, lo, hi, (cells, cells))
-}
-
-/// [`height_map`] over a grid of `cells.0` columns along x by `cells.1` along z (row-major in
-/// z): for floors that are not square.
-pub fn height_map_cells(
-    world: &FluidWorld,
-    lo: (f32, f32),
-    hi: (f32, f32),
-    cells: (usize, usize),
-) -> Vec<f32> {
     let s = world.fluid_params().spacing;
-    let (nx, nz) = cells;
-    let mut h = vec![0.0f32; nx * nz];
-    let (dx, dz) = ((hi.0 - lo.0) / nx as f32, (hi.1 - lo.1) / nz as f32);
+    let mut h = vec![0.0f32; cells * cells];
+    let (dx, dz) = ((hi.0 - lo.0) / cells as f32, (hi.1 - lo.1) / cells as f32);
     for p in world.particles() {
         let i = ((p.position.x - lo.0) / dx).floor();
         let k = ((p.position.z - lo.1) / dz).floor();
-        if i < 0.0 || k < 0.0 || i >= nx as f32 || k >= nz as f32 {
+        if i < 0.0 || k < 0.0 || i >= cells as f32 || k >= cells as f32 {
             continue;
         }
-        let c = &mut h[k as usize * nx + i as usize];
+        let c = &mut h[k as usize * cells + i as usize];
         *c = c.max(p.position.y / s + 0.5);
     }
     h
